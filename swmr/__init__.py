@@ -1,0 +1,45 @@
+"""swmr: dynamics of suspended wheeled mobile robots with manipulator arms, on Pinocchio.
+
+Start with :func:`build_robot` (the robot of :data:`PAPER` by default).
+"""
+
+from swmr.errors import ParameterError, SimulationDiverged, StepTooLarge, SwmrError, UnknownNameError
+from swmr.model import Robot, build_robot, urdf_string, write_urdf
+from swmr.params import (
+    PAPER,
+    WHEEL_NAMES,
+    ArmParams,
+    BaseParams,
+    JointType,
+    RobotParams,
+    SuspensionParams,
+    TireParams,
+    WheelParams,
+    puma_arm,
+    with_value,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "PAPER",
+    "WHEEL_NAMES",
+    "ArmParams",
+    "BaseParams",
+    "JointType",
+    "ParameterError",
+    "Robot",
+    "RobotParams",
+    "SimulationDiverged",
+    "StepTooLarge",
+    "SuspensionParams",
+    "SwmrError",
+    "TireParams",
+    "UnknownNameError",
+    "WheelParams",
+    "build_robot",
+    "puma_arm",
+    "urdf_string",
+    "with_value",
+    "write_urdf",
+]

@@ -1,0 +1,72 @@
+"""``swmr model``: what the robot is made of."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import click
+
+
+def _body_masses(params) -> dict[str, float]:
+    masses = {"base": params.base.mass}
+    masses.update({f"wheel_{w}": params.wheel.mass for w in ("FR", "FL", "BR", "BL")})
+    for arm in params.arms:
+        masses.update({f"{arm.name}_link{j + 1}": m for j, m in enumerate(arm.link_masses)})
+    return masses
+
+
+def model_summary(robot) -> dict:
+    """A JSON-ready description of a built robot: DOF, masses, joints, frames."""
+    model = robot.model
+    joints = list(model.names[1:])
+    return {
+        "name": robot.params.name,
+        "nq": int(model.nq),
+        "nv": int(model.nv),
+        "total_mass": robot.total_mass,
+        "sprung_mass": robot.params.sprung_mass,
+        "gravity": robot.params.gravity,
+        "joints": joints,
+        "joint_types": [model.joints[i].shortname() for i in range(1, model.njoints)],
+        "bodies": _body_masses(robot.params),
+        "wheels": {w: ref.joint.name for w, ref in robot.wheels.items()},
+        "arms": {a: [j.name for j in ref.joints] for a, ref in robot.arms.items()},
+        "frames": {
+            "wheel_centres": {w: model.frames[ref.frame_id].name for w, ref in robot.wheels.items()},
+            "arm_mounts": {a: model.frames[ref.mount_frame_id].name for a, ref in robot.arms.items()},
+            "arm_tips": {a: model.frames[ref.tip_frame_id].name for a, ref in robot.arms.items()},
+        },
+    }
+
+
+def _text(summary: dict) -> str:
+    lines = [
+        f"robot {summary['name']}: nq = {summary['nq']}, nv = {summary['nv']}",
+        f"total mass {summary['total_mass']:,.1f} kg (sprung {summary['sprung_mass']:,.1f} kg), "
+        f"gravity {summary['gravity']} m/s^2",
+        "bodies [kg]:",
+    ]
+    lines += [f"  {name:<14} {mass:>10,.1f}" for name, mass in summary["bodies"].items()]
+    lines.append("joints (model order):")
+    lines += [f"  {n:<14} {t}" for n, t in zip(summary["joints"], summary["joint_types"])]
+    lines.append("frames:")
+    for group, frames in summary["frames"].items():
+        lines.append(f"  {group}: " + ", ".join(frames.values()))
+    return "\n".join(lines)
+
+
+@click.command("model")
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+@click.option("--urdf", "urdf_path", type=click.Path(dir_okay=False, path_type=Path),
+              help="Write the robot's URDF to this file.")
+def model_cmd(as_json: bool, urdf_path: Path | None) -> None:
+    """Summarize the paper robot's model (DOF, masses, joints, frames)."""
+    from swmr import PAPER, build_robot, write_urdf
+
+    robot = build_robot(PAPER)
+    if urdf_path is not None:
+        write_urdf(PAPER, urdf_path)
+        click.echo(f"wrote {urdf_path}", err=True)
+    summary = model_summary(robot)
+    click.echo(json.dumps(summary, indent=2) if as_json else _text(summary))

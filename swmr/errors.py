@@ -1,0 +1,63 @@
+"""Exceptions raised by swmr.
+
+Every error derives from :class:`SwmrError`, and also from the built-in type a
+caller would naturally catch (``ValueError`` for bad input, ``LookupError`` for
+an unknown name, ``RuntimeError`` for a simulation that went wrong).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class SwmrError(Exception):
+    """Root of every error raised by swmr."""
+
+
+class ParameterError(SwmrError, ValueError):
+    """A parameter has an invalid value.
+
+    Attributes:
+        field: Dotted path of the offending field, e.g. ``arms[1].link_masses[2]``.
+        value: The value that was rejected.
+        requirement: What was expected, e.g. ``must be > 0 [kg]``.
+    """
+
+    def __init__(self, field: str, value: Any, requirement: str):
+        self.field = field
+        self.value = value
+        self.requirement = requirement
+        super().__init__(f"{field} = {value!r} {requirement}")
+
+    def with_prefix(self, prefix: str) -> "ParameterError":
+        """The same error with ``prefix`` put before the field path."""
+        joined = f"{prefix}.{self.field}" if not self.field.startswith("[") else prefix + self.field
+        return ParameterError(joined, self.value, self.requirement)
+
+
+class UnknownNameError(SwmrError, LookupError):
+    """A wheel, arm, joint or frame name that the robot does not have."""
+
+
+class SimulationDiverged(SwmrError, RuntimeError):
+    """The state became non-finite or ran away during a simulation.
+
+    Attributes:
+        time: Simulation time of the first bad step, in [s].
+        channel: Name of the first offending state channel.
+        last_good_q: Last finite configuration, shape ``(nq,)``.
+        last_good_v: Last finite velocity, shape ``(nv,)``.
+        partial: The :class:`swmr.result.Result` up to the last good sample, or None.
+    """
+
+    def __init__(self, message, *, time, channel, last_good_q, last_good_v, partial=None):
+        super().__init__(message)
+        self.time = time
+        self.channel = channel
+        self.last_good_q = last_good_q
+        self.last_good_v = last_good_v
+        self.partial = partial
+
+
+class StepTooLarge(SwmrError, ValueError):
+    """The integration step cannot resolve the fastest mode of the model."""

@@ -1,0 +1,352 @@
+"""Robot parameters -> URDF (through yourdfpy's object model) -> Pinocchio model.
+
+The URDF holds the base as its root link; Pinocchio puts it on a free-flyer
+joint (``root_joint``), so the base frame's origin is the base CM. Each wheel
+hangs from the base on a prismatic joint ``susp_<W>`` along the base z axis;
+each arm hangs from a fixed ``<arm>_mount`` link on joints ``<arm>_q1`` ...
+
+Layout of Pinocchio's state for the robot: ``q = [p (3), quaternion xyzw (4),
+joint values in model order]``, ``v = [base linear velocity (3, base frame),
+base angular velocity (3, base frame), joint rates]``. Never assume the order
+of the joints: use :attr:`Robot.wheels` and :attr:`Robot.arms`.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import yourdfpy
+from lxml import etree
+
+from swmr.errors import ParameterError, UnknownNameError
+from swmr.params import PAPER, WHEEL_NAMES, ArmParams, JointType, RobotParams
+
+_BIG = 1e6  # joint effort/velocity limits written to the URDF: none are enforced by swmr
+
+
+@dataclass(frozen=True)
+class JointRef:
+    """Where one 1-DOF joint lives in the Pinocchio model.
+
+    Attributes:
+        name: Joint name, e.g. ``susp_FR`` or ``armL_q2``.
+        joint_id: Index in ``model.joints``.
+        idx_q: Index of its value in ``q``.
+        idx_v: Index of its rate in ``v``.
+    """
+
+    name: str
+    joint_id: int
+    idx_q: int
+    idx_v: int
+
+
+@dataclass(frozen=True)
+class WheelRef:
+    """The suspension joint of a wheel and the frame at the wheel centre."""
+
+    name: str
+    joint: JointRef
+    frame_id: int
+
+
+@dataclass(frozen=True)
+class ArmRef:
+    """An arm's joints and frames in the model.
+
+    Attributes:
+        name: Arm name.
+        joints: Its joints, proximal first.
+        mount_frame_id: Frame at joint 1 fixed to the base (the mount).
+        tip_frame_id: Frame at the tip of the last link.
+    """
+
+    name: str
+    joints: tuple[JointRef, ...]
+    mount_frame_id: int
+    tip_frame_id: int
+
+    @property
+    def idx_q(self) -> np.ndarray:
+        """Indices of the arm's joint values in ``q``."""
+        return np.array([j.idx_q for j in self.joints])
+
+    @property
+    def idx_v(self) -> np.ndarray:
+        """Indices of the arm's joint rates in ``v``."""
+        return np.array([j.idx_v for j in self.joints])
+
+
+@dataclass(frozen=True, eq=False)
+class Robot:
+    """A built robot: parameters, URDF and Pinocchio model, with named look-ups.
+
+    Attributes:
+        params: The parameters it was built from.
+        model: Pinocchio model, free-flyer root joint ``root_joint``.
+        urdf_xml: The URDF text the model was built from.
+        total_mass: Sum of all body masses in the model, [kg].
+        wheels: Wheel look-ups by name (FR, FL, BR, BL).
+        arms: Arm look-ups by name, in the order of ``params.arms``.
+    """
+
+    params: RobotParams
+    model: pin.Model
+    urdf_xml: str
+    total_mass: float
+    wheels: dict[str, WheelRef]
+    arms: dict[str, ArmRef]
+
+    @property
+    def base_frame_id(self) -> int:
+        """Frame of the base body (origin at the base CM)."""
+        return self.model.getFrameId("base", pin.BODY)
+
+    def joint(self, name: str) -> JointRef:
+        """Look up any 1-DOF joint by name."""
+        for w in self.wheels.values():
+            if w.joint.name == name:
+                return w.joint
+        for a in self.arms.values():
+            for j in a.joints:
+                if j.name == name:
+                    return j
+        names = [w.joint.name for w in self.wheels.values()] + [
+            j.name for a in self.arms.values() for j in a.joints
+        ]
+        raise UnknownNameError(f"no joint named {name!r}; joints are {names}")
+
+    @property
+    def suspension_idx_q(self) -> np.ndarray:
+        """Indices in ``q`` of the suspension travels, order FR, FL, BR, BL."""
+        return np.array([self.wheels[w].joint.idx_q for w in WHEEL_NAMES])
+
+    @property
+    def suspension_idx_v(self) -> np.ndarray:
+        """Indices in ``v`` of the suspension rates, order FR, FL, BR, BL."""
+        return np.array([self.wheels[w].joint.idx_v for w in WHEEL_NAMES])
+
+    @property
+    def arm_idx_q(self) -> np.ndarray:
+        """Indices in ``q`` of all arm joints, arms in order, proximal first."""
+        return np.concatenate([a.idx_q for a in self.arms.values()]) if self.arms else np.zeros(0, int)
+
+    @property
+    def arm_idx_v(self) -> np.ndarray:
+        """Indices in ``v`` of all arm joints, arms in order, proximal first."""
+        return np.concatenate([a.idx_v for a in self.arms.values()]) if self.arms else np.zeros(0, int)
+
+    def home_configuration(self, base_position=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """``q`` with the base level at ``base_position`` [m], zero suspension travel, arms at home."""
+        q = pin.neutral(self.model)
+        q[:3] = base_position
+        for arm in self.params.arms:
+            ref = self.arms[arm.name]
+            q[ref.idx_q] = arm.home
+        return q
+
+
+# --- URDF through yourdfpy ------------------------------------------------------------------------
+
+
+def _origin(xyz=(0.0, 0.0, 0.0), rotation: np.ndarray | None = None) -> np.ndarray:
+    T = np.eye(4)
+    if rotation is not None:
+        T[:3, :3] = rotation
+    T[:3, 3] = xyz
+    return T
+
+
+def _rotation_z_to(direction: np.ndarray) -> np.ndarray:
+    """A rotation taking the z axis onto the unit vector ``direction``."""
+    z = np.array([0.0, 0.0, 1.0])
+    d = np.asarray(direction, dtype=float)
+    c = float(z @ d)
+    if c > 1.0 - 1e-12:
+        return np.eye(3)
+    if c < -1.0 + 1e-12:
+        return np.diag([1.0, -1.0, -1.0])
+    axis = np.cross(z, d)
+    axis /= np.linalg.norm(axis)
+    return pin.AngleAxis(float(np.arccos(c)), axis).matrix()
+
+
+def _material(name: str, rgba) -> yourdfpy.Material:
+    return yourdfpy.Material(name=name, color=yourdfpy.Color(rgba=np.array(rgba, dtype=float)))
+
+
+def _link(name, mass=None, com=(0.0, 0.0, 0.0), inertia=None, visuals=()) -> yourdfpy.Link:
+    inertial = None
+    if mass is not None:
+        inertial = yourdfpy.Inertial(origin=_origin(com), mass=float(mass), inertia=np.asarray(inertia))
+    return yourdfpy.Link(name=name, inertial=inertial, visuals=list(visuals))
+
+
+def _visual(name, geometry: yourdfpy.Geometry, origin: np.ndarray, material: str) -> yourdfpy.Visual:
+    return yourdfpy.Visual(
+        name=name, origin=origin, geometry=geometry, material=yourdfpy.Material(name=material)
+    )
+
+
+def _limit(lower: float, upper: float) -> yourdfpy.Limit:
+    return yourdfpy.Limit(effort=_BIG, velocity=_BIG, lower=lower, upper=upper)
+
+
+def _arm_urdf(arm: ArmParams) -> tuple[list[yourdfpy.Link], list[yourdfpy.Joint]]:
+    links = [_link(f"{arm.name}_mount")]
+    joints = [
+        yourdfpy.Joint(
+            name=f"{arm.name}_mount_fixed",
+            type="fixed",
+            parent="base",
+            child=f"{arm.name}_mount",
+            origin=_origin(arm.mount, pin.rpy.rpyToMatrix(np.array(arm.mount_rpy))),
+        )
+    ]
+    parent = f"{arm.name}_mount"
+    offset = np.zeros(3)
+    for j in range(arm.n_joints):
+        link_name = f"{arm.name}_link{j + 1}"
+        seg = arm.joint_offset(j)
+        geometry = yourdfpy.Geometry(
+            cylinder=yourdfpy.Cylinder(radius=arm.link_radii[j], length=arm.link_lengths[j])
+        )
+        visual = _visual(
+            f"{link_name}_visual",
+            geometry,
+            _origin(0.5 * seg, _rotation_z_to(seg / np.linalg.norm(seg))),
+            "arm" if j % 2 == 0 else "arm_alt",
+        )
+        links.append(
+            _link(link_name, arm.link_masses[j], arm.link_com(j), arm.link_inertia(j), [visual])
+        )
+        is_prismatic = arm.joint_types[j] is JointType.PRISMATIC
+        lim = (-_BIG, _BIG) if is_prismatic else (-4 * np.pi, 4 * np.pi)
+        joints.append(
+            yourdfpy.Joint(
+                name=arm.joint_names[j],
+                type="prismatic" if is_prismatic else "revolute",
+                parent=parent,
+                child=link_name,
+                origin=_origin(offset),
+                axis=np.array(arm.joint_axes[j]),
+                limit=_limit(*lim),
+            )
+        )
+        parent, offset = link_name, seg
+    links.append(_link(f"{arm.name}_tip"))
+    joints.append(
+        yourdfpy.Joint(
+            name=f"{arm.name}_tip_fixed", type="fixed", parent=parent, child=f"{arm.name}_tip", origin=_origin(offset)
+        )
+    )
+    return links, joints
+
+
+def urdf_robot(params: RobotParams) -> yourdfpy.Robot:
+    """The robot as a yourdfpy object model (no free-flyer: the base is the root link)."""
+    base = params.base
+    base_visual = _visual(
+        "base_visual", yourdfpy.Geometry(box=yourdfpy.Box(size=np.array(base.size))), _origin(), "base"
+    )
+    links = [_link("base", base.mass, (0.0, 0.0, 0.0), base.inertia_matrix, [base_visual])]
+    joints = []
+    wheel = params.wheel
+    # the cylinder's axis (its z) turned onto the axle (the base y axis)
+    axle = pin.rpy.rpyToMatrix(np.array([np.pi / 2, 0.0, 0.0]))
+    for name, position in zip(WHEEL_NAMES, wheel.positions):
+        visual = _visual(
+            f"wheel_{name}_visual",
+            yourdfpy.Geometry(cylinder=yourdfpy.Cylinder(radius=wheel.radius, length=wheel.width)),
+            _origin(rotation=axle),
+            "tire",
+        )
+        links.append(_link(f"wheel_{name}", wheel.mass, (0.0, 0.0, 0.0), wheel.inertia_matrix, [visual]))
+        joints.append(
+            yourdfpy.Joint(
+                name=f"susp_{name}",
+                type="prismatic",
+                parent="base",
+                child=f"wheel_{name}",
+                origin=_origin(position),
+                axis=np.array([0.0, 0.0, 1.0]),
+                limit=_limit(-_BIG, _BIG),
+            )
+        )
+    for arm in params.arms:
+        arm_links, arm_joints = _arm_urdf(arm)
+        links += arm_links
+        joints += arm_joints
+    materials = [
+        _material("base", (0.85, 0.55, 0.10, 1.0)),
+        _material("tire", (0.15, 0.15, 0.15, 1.0)),
+        _material("arm", (0.20, 0.40, 0.80, 1.0)),
+        _material("arm_alt", (0.60, 0.75, 0.95, 1.0)),
+    ]
+    return yourdfpy.Robot(name=params.name, links=links, joints=joints, materials=materials)
+
+
+def urdf_string(params: RobotParams = PAPER) -> str:
+    """The URDF text of the robot described by ``params``."""
+    urdf = yourdfpy.URDF(robot=urdf_robot(params), build_scene_graph=False, load_meshes=False)
+    tree = urdf.write_xml()
+    return etree.tostring(tree, xml_declaration=True, pretty_print=True, encoding="UTF-8").decode()
+
+
+def write_urdf(params: RobotParams, path: str | os.PathLike) -> Path:
+    """Write the URDF of ``params`` to ``path``; returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(urdf_string(params))
+    return path
+
+
+# --- Pinocchio ------------------------------------------------------------------------------------
+
+
+def model_from_urdf(urdf_xml: str) -> pin.Model:
+    """Pinocchio model of a URDF text with a free-flyer root joint, gravity along -z."""
+    try:
+        return pin.buildModelFromXML(urdf_xml, pin.JointModelFreeFlyer())
+    except (RuntimeError, ValueError) as err:
+        raise ParameterError("urdf", urdf_xml[:60] + "...", f"is not a valid URDF ({err})") from err
+
+
+def _joint_ref(model: pin.Model, name: str) -> JointRef:
+    jid = model.getJointId(name)
+    if jid >= model.njoints:
+        raise UnknownNameError(f"model has no joint {name!r}")
+    return JointRef(name, int(jid), int(model.idx_qs[jid]), int(model.idx_vs[jid]))
+
+
+def build_robot(params: RobotParams = PAPER) -> Robot:
+    """Build the URDF and the Pinocchio model of ``params``.
+
+    Args:
+        params: Robot parameters; default the paper's benchmark.
+
+    Returns:
+        A :class:`Robot` with named look-ups of wheels, arms and frames.
+    """
+    xml = urdf_string(params)
+    model = model_from_urdf(xml)
+    model.gravity.linear = np.array([0.0, 0.0, -params.gravity])
+    wheels = {
+        w: WheelRef(w, _joint_ref(model, f"susp_{w}"), int(model.getFrameId(f"wheel_{w}", pin.BODY)))
+        for w in WHEEL_NAMES
+    }
+    arms = {
+        a.name: ArmRef(
+            a.name,
+            tuple(_joint_ref(model, n) for n in a.joint_names),
+            int(model.getFrameId(f"{a.name}_mount", pin.BODY)),
+            int(model.getFrameId(f"{a.name}_tip", pin.BODY)),
+        )
+        for a in params.arms
+    }
+    total = float(sum(inert.mass for inert in model.inertias))
+    return Robot(params=params, model=model, urdf_xml=xml, total_mass=total, wheels=wheels, arms=arms)

@@ -1,0 +1,565 @@
+"""Robot parameters: frozen dataclasses in SI units that check themselves.
+
+Axes of the base frame: x forward, y to the left, z up, origin at the base CM.
+Wheels are named FR, FL, BR, BL (front/back, right/left); the right side is -y.
+
+Every value that the paper (Alipour, Moosavian & Bahramzadeh 2008, section 3)
+does not give is marked ``# assumption`` where :data:`PAPER` is built.
+
+Invalid values raise :class:`swmr.errors.ParameterError` (a ``ValueError``)
+whose message names the field, e.g. ``link_masses[2] = -688.0 must be > 0 [kg]``.
+Use :func:`with_value` to change one nested field of a :class:`RobotParams`;
+its errors carry the full path (``arms[1].link_masses[2]``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+from swmr.errors import ParameterError
+
+WHEEL_NAMES: tuple[str, str, str, str] = ("FR", "FL", "BR", "BL")
+
+Vec3 = tuple[float, float, float]
+
+
+class JointType(enum.Enum):
+    """Kind of an arm joint."""
+
+    REVOLUTE = "revolute"
+    PRISMATIC = "prismatic"
+
+
+# --- validation helpers ---------------------------------------------------------------------------
+
+
+def _finite(name: str, value: Any, unit: str = "") -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(name, value, f"must be a number {unit}".rstrip()) from None
+    if not math.isfinite(x):
+        raise ParameterError(name, value, f"must be finite {unit}".rstrip())
+    return x
+
+
+def _positive(name: str, value: Any, unit: str) -> float:
+    x = _finite(name, value, unit)
+    if x <= 0.0:
+        raise ParameterError(name, value, f"must be > 0 {unit}")
+    return x
+
+
+def _non_negative(name: str, value: Any, unit: str) -> float:
+    x = _finite(name, value, unit)
+    if x < 0.0:
+        raise ParameterError(name, value, f"must be >= 0 {unit}")
+    return x
+
+
+def _vec(name: str, value: Any, n: int, unit: str) -> tuple[float, ...]:
+    try:
+        items = tuple(value)
+    except TypeError:
+        raise ParameterError(name, value, f"must be a sequence of {n} numbers {unit}") from None
+    if len(items) != n:
+        raise ParameterError(name, value, f"must have {n} entries, got {len(items)} {unit}")
+    return tuple(_finite(f"{name}[{i}]", x, unit) for i, x in enumerate(items))
+
+
+def _unit_vec(name: str, value: Any) -> Vec3:
+    v = _vec(name, value, 3, "[-]")
+    norm = math.sqrt(sum(x * x for x in v))
+    if norm < 1e-12:
+        raise ParameterError(name, value, "must be a non-zero direction [-]")
+    return tuple(x / norm for x in v)  # type: ignore[return-value]
+
+
+def _seq(name: str, value: Any, n: int | None = None) -> tuple:
+    if isinstance(value, (str, bytes)):
+        raise ParameterError(name, value, "must be a sequence")
+    try:
+        items = tuple(value)
+    except TypeError:
+        raise ParameterError(name, value, "must be a sequence") from None
+    if n is not None and len(items) != n:
+        raise ParameterError(name, value, f"must have {n} entries, got {len(items)}")
+    return items
+
+
+def _inertia(name: str, value: Any) -> tuple[Vec3, Vec3, Vec3]:
+    """A 3x3 symmetric positive-definite inertia satisfying the triangle inequality."""
+    rows = _seq(name, value, 3)
+    mat = tuple(_vec(f"{name}[{i}]", row, 3, "[kg m^2]") for i, row in enumerate(rows))
+    a = np.array(mat)
+    if not np.allclose(a, a.T, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(a).max())):
+        raise ParameterError(name, value, "must be symmetric [kg m^2]")
+    eig = np.linalg.eigvalsh(a)
+    if eig[0] <= 0.0:
+        raise ParameterError(name, value, "must be positive definite [kg m^2]")
+    if eig[0] + eig[1] < eig[2] * (1 - 1e-12):
+        raise ParameterError(name, value, "principal moments must satisfy the triangle inequality")
+    return mat  # type: ignore[return-value]
+
+
+def _box_inertia(mass: float, size: Sequence[float]) -> tuple[Vec3, Vec3, Vec3]:
+    a, b, c = size
+    return (
+        (mass * (b * b + c * c) / 12.0, 0.0, 0.0),
+        (0.0, mass * (a * a + c * c) / 12.0, 0.0),
+        (0.0, 0.0, mass * (a * a + b * b) / 12.0),
+    )
+
+
+def _cylinder_inertia(mass: float, radius: float, length: float, axis: Sequence[float]):
+    """Solid cylinder about its CM, symmetry axis ``axis`` (unit vector)."""
+    d = np.asarray(axis, dtype=float)
+    i_axial = 0.5 * mass * radius**2
+    i_trans = mass * (3.0 * radius**2 + length**2) / 12.0
+    mat = i_trans * (np.eye(3) - np.outer(d, d)) + i_axial * np.outer(d, d)
+    return tuple(tuple(float(x) for x in row) for row in mat)
+
+
+# --- the parameter classes ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class BaseParams:
+    """The sprung base (the platform), a rigid box.
+
+    Attributes:
+        mass: Sprung mass, in [kg].
+        size: Box dimensions along the base x, y, z axes, in [m]; used for the
+            default inertia and for the visual.
+        inertia: Inertia about the CM in the base frame, 3x3 in [kg m^2];
+            None derives it from a solid box of ``mass`` and ``size``.
+    """
+
+    mass: float = 18_000.0
+    size: Vec3 = (6.0, 3.0, 1.0)
+    inertia: tuple[Vec3, Vec3, Vec3] | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "mass", _positive("mass", self.mass, "[kg]"))
+        size = _vec("size", self.size, 3, "[m]")
+        for i, s in enumerate(size):
+            _positive(f"size[{i}]", s, "[m]")
+        object.__setattr__(self, "size", size)
+        if self.inertia is not None:
+            object.__setattr__(self, "inertia", _inertia("inertia", self.inertia))
+
+    @property
+    def inertia_matrix(self) -> np.ndarray:
+        """Inertia about the CM, base frame, shape ``(3, 3)`` in [kg m^2]."""
+        return np.array(self.inertia if self.inertia is not None else _box_inertia(self.mass, self.size))
+
+
+@dataclass(frozen=True)
+class WheelParams:
+    """The four unsprung wheels, each a rigid cylinder on a suspension slider.
+
+    Attributes:
+        mass: Unsprung mass of one wheel, in [kg].
+        radius: Tire radius, in [m]: the contact point is ``radius`` below the centre.
+        width: Tire width, in [m] (inertia and visual only).
+        positions: Wheel-centre positions relative to the base CM, base frame, at
+            zero suspension travel, in [m], in the order FR, FL, BR, BL.
+    """
+
+    mass: float = 100.0
+    radius: float = 0.5
+    width: float = 0.4
+    positions: tuple[Vec3, Vec3, Vec3, Vec3] = (
+        (2.0, -1.7, -0.8),
+        (2.0, 1.7, -0.8),
+        (-2.0, -1.7, -0.8),
+        (-2.0, 1.7, -0.8),
+    )
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "mass", _positive("mass", self.mass, "[kg]"))
+        object.__setattr__(self, "radius", _positive("radius", self.radius, "[m]"))
+        object.__setattr__(self, "width", _positive("width", self.width, "[m]"))
+        rows = _seq("positions", self.positions, 4)
+        object.__setattr__(
+            self, "positions", tuple(_vec(f"positions[{i}]", p, 3, "[m]") for i, p in enumerate(rows))
+        )
+
+    def position(self, wheel: str) -> np.ndarray:
+        """Centre of ``wheel`` (one of FR, FL, BR, BL) relative to the base CM, base frame, [m]."""
+        return np.array(self.positions[WHEEL_NAMES.index(wheel)])
+
+    @property
+    def inertia_matrix(self) -> np.ndarray:
+        """Inertia of one wheel about its centre (a solid cylinder, axle along y), [kg m^2]."""
+        return np.array(_cylinder_inertia(self.mass, self.radius, self.width, (0.0, 1.0, 0.0)))
+
+
+@dataclass(frozen=True)
+class SuspensionParams:
+    """Linear spring-damper between the base and each wheel, along the base z axis.
+
+    The suspension coordinate ``s`` of a wheel is its travel along the base z
+    axis from the position in :attr:`WheelParams.positions` (positive up, i.e.
+    compression). The force pushing base and wheel apart is
+    ``preload + stiffness * s + damping * sdot``.
+
+    Attributes:
+        stiffness: Spring rate k, in [N/m].
+        damping: Viscous damping C, in [N s/m].
+        preload: Force at ``s = 0``, in [N]. None (the default) sets, per wheel,
+            the static corner load of the sprung mass at the home posture, so
+            the robot rests with ``s = 0`` (its design height). ``0.0`` makes
+            ``s = 0`` the spring's free length.
+    """
+
+    stiffness: float = 45e4
+    damping: float = 15e3
+    preload: float | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "stiffness", _positive("stiffness", self.stiffness, "[N/m]"))
+        object.__setattr__(self, "damping", _non_negative("damping", self.damping, "[N s/m]"))
+        if self.preload is not None:
+            object.__setattr__(self, "preload", _finite("preload", self.preload, "[N]"))
+
+
+@dataclass(frozen=True)
+class TireParams:
+    """Linear, unilateral point-contact tire (pushes only, never pulls).
+
+    Attributes:
+        stiffness: Radial stiffness kt, in [N/m].
+        damping: Radial damping, in [N s/m]; the paper has none.
+    """
+
+    stiffness: float = 45e5
+    damping: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "stiffness", _positive("stiffness", self.stiffness, "[N/m]"))
+        object.__setattr__(self, "damping", _non_negative("damping", self.damping, "[N s/m]"))
+
+
+@dataclass(frozen=True)
+class ArmParams:
+    """A serial arm mounted on the base: P links, P joints (revolute or prismatic).
+
+    All link frames are parallel to the mount frame at zero joint values. Joint
+    ``j`` sits at the origin of link ``j``'s frame; the next joint is
+    ``link_lengths[j] * link_directions[j]`` away from it (in link ``j``'s frame).
+    A prismatic joint slides link ``j`` along its axis; the joint value 0 is
+    the geometry above.
+
+    Attributes:
+        name: Unique arm name, used in joint names ``<name>_q<j>`` (j from 1).
+        mount: Position of joint 1 relative to the base CM, base frame, [m].
+        link_masses: Mass of each link, [kg].
+        link_lengths: Distance from joint j to joint j+1 (or to the tip), [m].
+        joint_types: :class:`JointType` of each joint; default all revolute.
+        joint_axes: Axis of each joint in the frame of its parent link; default
+            the PUMA pattern (z, then -y for the rest: positive lifts the arm).
+        link_directions: Unit direction from joint j to joint j+1 in link j's
+            frame; default z for link 1, x for the rest (a PUMA).
+        link_radii: Radius of the solid cylinder each link is modelled as
+            (default inertia and visual), [m].
+        link_inertias: 3x3 inertia about each link's CM in its frame [kg m^2];
+            None derives them from the cylinders.
+        link_coms: CM of each link relative to its joint, link frame, [m]; None
+            puts it at the middle of the link.
+        home: Joint values of the home posture, [rad] or [m].
+        mount_rpy: Orientation of the mount frame relative to the base frame
+            (roll, pitch, yaw about fixed x, y, z), [rad].
+    """
+
+    name: str
+    mount: Vec3
+    link_masses: tuple[float, ...]
+    link_lengths: tuple[float, ...]
+    joint_types: tuple[JointType, ...] | None = None
+    joint_axes: tuple[Vec3, ...] | None = None
+    link_directions: tuple[Vec3, ...] | None = None
+    link_radii: tuple[float, ...] | None = None
+    link_inertias: tuple[tuple[Vec3, Vec3, Vec3], ...] | None = None
+    link_coms: tuple[Vec3, ...] | None = None
+    home: tuple[float, ...] | None = None
+    mount_rpy: Vec3 = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", self.name):
+            raise ParameterError("name", self.name, "must be an identifier (letters, digits, _)")
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
+        set_("mount", _vec("mount", self.mount, 3, "[m]"))
+        set_("mount_rpy", _vec("mount_rpy", self.mount_rpy, 3, "[rad]"))
+        masses = _seq("link_masses", self.link_masses)
+        n = len(masses)
+        if n == 0:
+            raise ParameterError("link_masses", self.link_masses, "must have at least one link")
+        set_("link_masses", tuple(_positive(f"link_masses[{i}]", m, "[kg]") for i, m in enumerate(masses)))
+        lengths = _seq("link_lengths", self.link_lengths, n)
+        set_("link_lengths", tuple(_positive(f"link_lengths[{i}]", x, "[m]") for i, x in enumerate(lengths)))
+
+        types = self.joint_types if self.joint_types is not None else (JointType.REVOLUTE,) * n
+        types = _seq("joint_types", types, n)
+        parsed = []
+        for i, t in enumerate(types):
+            try:
+                parsed.append(JointType(t) if not isinstance(t, JointType) else t)
+            except ValueError:
+                raise ParameterError(f"joint_types[{i}]", t, "must be 'revolute' or 'prismatic'") from None
+        set_("joint_types", tuple(parsed))
+
+        axes = self.joint_axes
+        if axes is None:
+            axes = ((0.0, 0.0, 1.0),) + ((0.0, -1.0, 0.0),) * (n - 1)
+        axes = _seq("joint_axes", axes, n)
+        set_("joint_axes", tuple(_unit_vec(f"joint_axes[{i}]", a) for i, a in enumerate(axes)))
+
+        dirs = self.link_directions
+        if dirs is None:
+            dirs = ((0.0, 0.0, 1.0),) + ((1.0, 0.0, 0.0),) * (n - 1)
+        dirs = _seq("link_directions", dirs, n)
+        set_("link_directions", tuple(_unit_vec(f"link_directions[{i}]", d) for i, d in enumerate(dirs)))
+
+        radii = self.link_radii if self.link_radii is not None else tuple(0.05 * x for x in self.link_lengths)
+        radii = _seq("link_radii", radii, n)
+        set_("link_radii", tuple(_positive(f"link_radii[{i}]", r, "[m]") for i, r in enumerate(radii)))
+
+        if self.link_inertias is not None:
+            inertias = _seq("link_inertias", self.link_inertias, n)
+            set_("link_inertias", tuple(_inertia(f"link_inertias[{i}]", x) for i, x in enumerate(inertias)))
+        if self.link_coms is not None:
+            coms = _seq("link_coms", self.link_coms, n)
+            set_("link_coms", tuple(_vec(f"link_coms[{i}]", c, 3, "[m]") for i, c in enumerate(coms)))
+
+        home = self.home if self.home is not None else (0.0,) * n
+        home = _seq("home", home, n)
+        set_("home", tuple(_finite(f"home[{i}]", h, "[rad or m]") for i, h in enumerate(home)))
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints (= links) P."""
+        return len(self.link_masses)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """``<name>_q1`` ... ``<name>_qP``."""
+        return tuple(f"{self.name}_q{j + 1}" for j in range(self.n_joints))
+
+    @property
+    def total_mass(self) -> float:
+        """Sum of the link masses, [kg]."""
+        return float(sum(self.link_masses))
+
+    def joint_offset(self, j: int) -> np.ndarray:
+        """Vector from joint j to joint j+1 at zero joint value, link j frame, [m]."""
+        return self.link_lengths[j] * np.asarray(self.link_directions[j])
+
+    def link_com(self, j: int) -> np.ndarray:
+        """CM of link j relative to joint j, link frame, [m]."""
+        if self.link_coms is not None:
+            return np.asarray(self.link_coms[j])
+        return 0.5 * self.joint_offset(j)
+
+    def link_inertia(self, j: int) -> np.ndarray:
+        """Inertia of link j about its CM, link frame, ``(3, 3)`` in [kg m^2]."""
+        if self.link_inertias is not None:
+            return np.array(self.link_inertias[j])
+        return np.array(
+            _cylinder_inertia(
+                self.link_masses[j], self.link_radii[j], self.link_lengths[j], self.link_directions[j]
+            )
+        )
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """A suspended wheeled mobile robot with arms.
+
+    Attributes:
+        name: Robot name (URDF robot name).
+        base: The sprung base.
+        wheel: The four wheels (all alike).
+        suspension: The four suspensions (all alike).
+        tire: The four tires (all alike).
+        arms: The arms, any number, unique names.
+        gravity: Magnitude of gravity, along -z of the world, [m/s^2].
+    """
+
+    name: str = "swmr"
+    base: BaseParams = field(default_factory=BaseParams)
+    wheel: WheelParams = field(default_factory=WheelParams)
+    suspension: SuspensionParams = field(default_factory=SuspensionParams)
+    tire: TireParams = field(default_factory=TireParams)
+    arms: tuple[ArmParams, ...] = ()
+    gravity: float = 9.81
+
+    def __post_init__(self) -> None:
+        for key, cls in (
+            ("base", BaseParams),
+            ("wheel", WheelParams),
+            ("suspension", SuspensionParams),
+            ("tire", TireParams),
+        ):
+            if not isinstance(getattr(self, key), cls):
+                raise ParameterError(key, getattr(self, key), f"must be a {cls.__name__}")
+        arms = _seq("arms", self.arms)
+        seen: dict[str, int] = {}
+        for i, arm in enumerate(arms):
+            if not isinstance(arm, ArmParams):
+                raise ParameterError(f"arms[{i}]", arm, "must be an ArmParams")
+            if arm.name in seen:
+                raise ParameterError(
+                    f"arms[{i}].name", arm.name, f"duplicates the name of arms[{seen[arm.name]}]"
+                )
+            seen[arm.name] = i
+        object.__setattr__(self, "arms", arms)
+        object.__setattr__(self, "gravity", _positive("gravity", self.gravity, "[m/s^2]"))
+
+    @property
+    def arm_names(self) -> tuple[str, ...]:
+        """Names of the arms in order."""
+        return tuple(a.name for a in self.arms)
+
+    def arm(self, name: str) -> ArmParams:
+        """The arm called ``name``."""
+        for a in self.arms:
+            if a.name == name:
+                return a
+        from swmr.errors import UnknownNameError
+
+        raise UnknownNameError(f"no arm named {name!r}; arms are {list(self.arm_names)}")
+
+    @property
+    def total_mass(self) -> float:
+        """Base + 4 wheels + all arm links, [kg]."""
+        return self.base.mass + 4 * self.wheel.mass + sum(a.total_mass for a in self.arms)
+
+    @property
+    def sprung_mass(self) -> float:
+        """Mass carried by the suspension: base + arms, [kg]."""
+        return self.base.mass + sum(a.total_mass for a in self.arms)
+
+
+# --- changing one nested field --------------------------------------------------------------------
+
+_TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)|\[(\d+)\]")
+
+
+def _parse_path(path: str) -> list[str | int]:
+    parts: list[str | int] = []
+    for chunk in path.split("."):
+        pos = 0
+        while pos < len(chunk):
+            m = _TOKEN.match(chunk, pos)
+            if not m:
+                raise ParameterError(path, path, "is not a parameter path like 'arms[1].link_masses[2]'")
+            parts.append(m.group(1) if m.group(1) else int(m.group(2)))
+            pos = m.end()
+    return parts
+
+
+def _set_in(obj: Any, parts: list[str | int], value: Any, done: str) -> Any:
+    if not parts:
+        return value
+    head, rest = parts[0], parts[1:]
+    here = f"{done}[{head}]" if isinstance(head, int) else (f"{done}.{head}" if done else head)
+    if isinstance(head, int):
+        items = list(obj)
+        if not 0 <= head < len(items):
+            raise ParameterError(here, value, f"index out of range (length {len(items)})")
+        items[head] = _set_in(items[head], rest, value, here)
+        return tuple(items)
+    if not dataclasses.is_dataclass(obj) or head not in {f.name for f in dataclasses.fields(obj)}:
+        raise ParameterError(here, value, "is not a parameter")
+    child = _set_in(getattr(obj, head), rest, value, here)
+    try:
+        return dataclasses.replace(obj, **{head: child})
+    except ParameterError as err:
+        raise (err.with_prefix(done) if done else err) from None
+
+
+def with_value(params: RobotParams, path: str, value: Any) -> RobotParams:
+    """A copy of ``params`` with the field at ``path`` set to ``value``.
+
+    Args:
+        params: Parameters to start from.
+        path: Dotted path, e.g. ``"suspension.stiffness"`` or ``"arms[1].link_masses[2]"``.
+        value: The new value (SI units).
+
+    Raises:
+        ParameterError: If the path does not exist or the value is invalid; the
+            message carries the full path.
+    """
+    return _set_in(params, _parse_path(path), value, "")
+
+
+# --- the paper's benchmark ------------------------------------------------------------------------
+
+
+def puma_arm(name: str, mount: Vec3, *, home: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> ArmParams:
+    """The paper's 3-DOF PUMA-560-style arm (waist, shoulder, elbow; no wrist).
+
+    Link 1 is vertical (waist about z); links 2 and 3 point forward (+x) at zero
+    and turn about -y, so positive shoulder/elbow angles lift the arm.
+    """
+    return ArmParams(
+        name=name,
+        mount=mount,
+        link_masses=(2_000.0, 1_830.0, 688.0),  # paper, section 3.2
+        link_lengths=(1.0, 5.2, 1.8),  # paper, section 3.2
+        link_radii=(0.30, 0.20, 0.12),  # assumption: solid cylinders of these radii
+        home=home,  # assumption: stretched forward, horizontal
+    )
+
+
+def _paper_params() -> RobotParams:
+    # assumption: arms on the top face of the base, towards the rear, mirrored about x.
+    arms = (puma_arm("armR", (-1.5, -0.9, 0.5)), puma_arm("armL", (-1.5, 0.9, 0.5)))
+    base = BaseParams(mass=18_000.0, size=(6.0, 3.0, 1.0))  # mass: paper; size: assumption
+    # assumption: wheels centred (in x) under the sprung CM at the home posture, so that the four
+    # static corner loads are equal; wheelbase 4 m, track 3.4 m, centres 0.8 m below the base CM.
+    x_cm = sum(a.total_mass * _arm_com_x(a) for a in arms) / (base.mass + sum(a.total_mass for a in arms))
+    half_wb, half_track, z_w = 2.0, 1.7, -0.8
+    wheel = WheelParams(
+        mass=100.0,  # paper
+        radius=0.5,  # assumption
+        width=0.4,  # assumption
+        positions=(
+            (x_cm + half_wb, -half_track, z_w),
+            (x_cm + half_wb, half_track, z_w),
+            (x_cm - half_wb, -half_track, z_w),
+            (x_cm - half_wb, half_track, z_w),
+        ),
+    )
+    return RobotParams(
+        name="swmr_paper",
+        base=base,
+        wheel=wheel,
+        suspension=SuspensionParams(stiffness=45e4, damping=15e3),  # paper; preload: design height
+        tire=TireParams(stiffness=45e5, damping=0.0),  # paper (no tire damping given)
+        arms=arms,
+        gravity=9.81,  # assumption (the paper gives none)
+    )
+
+
+def _arm_com_x(arm: ArmParams) -> float:
+    """x of the arm's CM in the base frame at its home posture (PUMA geometry, mount not rotated)."""
+    # Only used to balance PAPER's wheels; the model computes the general case with Pinocchio.
+    q1, q2, q3 = arm.home
+    l2, l3 = arm.link_lengths[1], arm.link_lengths[2]
+    moment = arm.link_masses[1] * 0.5 * l2 * math.cos(q2)  # link 1 is vertical: no x lever
+    moment += arm.link_masses[2] * (l2 * math.cos(q2) + 0.5 * l3 * math.cos(q2 + q3))
+    reach = moment / arm.total_mass * math.cos(q1)
+    return arm.mount[0] + reach
+
+
+PAPER: RobotParams = _paper_params()
+"""The paper's spatial benchmark (EQUATIONS.md section 1), assumptions marked in the source."""
