@@ -1,0 +1,313 @@
+"""Time integration: static equilibrium, fixed-step RK4 on the configuration
+Lie group, decimated output, divergence checks.
+
+The integrator is Runge-Kutta-Munthe-Kaas of order 4: every stage
+configuration is ``q_n (+) xi`` (``pinocchio.integrate``) with ``xi`` a
+combination of stage velocities mapped back to the tangent space at ``q_n``
+through the inverse of the SE(3) exponential's Jacobian (``Jlog6``). The plain
+"add the stage velocities" scheme is only second order on SE(3) when the base
+turns while it moves; this one keeps RK4's fourth order.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+import numpy as np
+import pandas as pd
+import pinocchio as pin
+
+from swmr.dynamics import Evaluation, RobotDynamics
+from swmr.errors import SimulationDiverged, StepTooLarge
+from swmr.frames import base_rotation, euler_xyz, rotation_from_euler_xyz
+from swmr.maneuver import Scenario
+from swmr.model import Robot, build_robot
+from swmr.params import WHEEL_NAMES, RobotParams
+from swmr.result import Result
+
+log = logging.getLogger(__name__)
+
+RK4_STEP_LIMIT = 2.0
+"""Largest |lambda| dt accepted, lambda the fastest wheel-mode eigenvalue (RK4 is
+stable up to about 2.8 on the imaginary axis; 2.0 keeps a margin)."""
+
+RUNAWAY_SPEED = 1e3
+"""A velocity component above this [m/s or rad/s] is taken as divergence."""
+
+
+def fastest_mode(params: RobotParams) -> float:
+    """Largest |eigenvalue| [rad/s] of a wheel on its suspension and tire, base held."""
+    m = params.wheel.mass
+    c = params.suspension.damping + params.tire.damping
+    k = params.suspension.stiffness + params.tire.stiffness
+    return float(np.max(np.abs(np.roots([m, c, k]))))
+
+
+def check_step(params: RobotParams, dt: float) -> None:
+    """Refuse a step too large for the wheel's fastest mode, with the reason."""
+    lam = fastest_mode(params)
+    if lam * dt > RK4_STEP_LIMIT:
+        raise StepTooLarge(
+            f"dt = {dt:g} s is too large: the wheel mode (tire + suspension on the "
+            f"unsprung mass) has |lambda| = {lam:.1f} rad/s ({lam / (2 * math.pi):.1f} Hz), "
+            f"and RK4 needs |lambda| dt <= {RK4_STEP_LIMIT}, i.e. dt <= {RK4_STEP_LIMIT / lam:.4g} s"
+        )
+
+
+class Integrator:
+    """RK4 (Munthe-Kaas) stepping of a :class:`RobotDynamics`."""
+
+    def __init__(self, dyn: RobotDynamics):
+        self.dyn = dyn
+        self.model = dyn.model
+
+    def _tangent(self, xi: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """d(xi)/dt for q = q_n (+) xi moving with velocity v (base: Jlog6 v)."""
+        k = v.copy()
+        k[:6] = pin.Jlog6(pin.exp6(pin.Motion(xi[:6]))) @ v[:6]
+        return k
+
+    def step(self, t: float, q: np.ndarray, v: np.ndarray, h: float, a1: np.ndarray):
+        """One step of length ``h`` [s] from (q, v) at ``t``; ``a1`` = acceleration at (t, q, v)."""
+        dyn, model = self.dyn, self.model
+        k1 = v
+        xi = 0.5 * h * k1
+        q2, v2 = pin.integrate(model, q, xi), v + 0.5 * h * a1
+        dyn.impose_arms(t + 0.5 * h, q2, v2)
+        a2 = dyn.acceleration(t + 0.5 * h, q2, v2)
+        k2 = self._tangent(xi, v2)
+        xi = 0.5 * h * k2
+        q3, v3 = pin.integrate(model, q, xi), v + 0.5 * h * a2
+        dyn.impose_arms(t + 0.5 * h, q3, v3)
+        a3 = dyn.acceleration(t + 0.5 * h, q3, v3)
+        k3 = self._tangent(xi, v3)
+        xi = h * k3
+        q4, v4 = pin.integrate(model, q, xi), v + h * a3
+        dyn.impose_arms(t + h, q4, v4)
+        a4 = dyn.acceleration(t + h, q4, v4)
+        k4 = self._tangent(xi, v4)
+        q_new = pin.integrate(model, q, (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4))
+        v_new = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        dyn.impose_arms(t + h, q_new, v_new)
+        return q_new, v_new
+
+
+# --- initial state --------------------------------------------------------------------------------
+
+
+def _equilibrium_state(dyn: RobotDynamics, t: float, u: np.ndarray):
+    """(q, v) for unknowns u = [z, roll, pitch, s_FR, s_FL, s_BR, s_BL]."""
+    robot = dyn.robot
+    x_ref, v_ref, _ = dyn.speed(t)
+    q = robot.home_configuration((x_ref, 0.0, u[0]))
+    R = rotation_from_euler_xyz(u[1], u[2], 0.0)
+    q[3:7] = pin.Quaternion(R).coeffs()
+    q[dyn.iq_s] = u[3:7]
+    v = np.zeros(robot.model.nv)
+    v[:3] = R.T @ np.array([v_ref, 0.0, 0.0])
+    qa, va, _ = dyn.arm_reference(t)
+    q[dyn.iq_arm], v[dyn.iv_arm] = qa, va
+    return q, v
+
+
+def static_equilibrium(dyn: RobotDynamics, t: float = 0.0, *, tol: float = 1e-11):
+    """The state at rest (in the moving frame) on the ground under the robot at ``t``.
+
+    Solves for base height, roll, pitch and the four suspension travels such
+    that the free accelerations vanish, by Newton's method with a finite-
+    difference Jacobian. The base is at ``x_ref(t)``, y = 0, yaw = 0, moving at
+    the reference speed along x.
+
+    Returns:
+        ``(q, v)`` of the equilibrium.
+
+    Raises:
+        RuntimeError: If Newton's method does not converge (e.g. no contact).
+    """
+    params = dyn.params
+    x_ref, _, _ = dyn.speed(t)
+    xw = x_ref + np.array(params.wheel.positions)[:, 0]
+    yw = np.array(params.wheel.positions)[:, 1]
+    ground = float(np.mean(dyn.terrain.height(xw, yw)))
+    sink = params.total_mass * params.gravity / (4 * params.tire.stiffness)
+    z0 = ground + params.wheel.radius - float(np.mean(np.array(params.wheel.positions)[:, 2])) - sink
+    u = np.array([z0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    f = dyn.iv_free
+
+    def residual(u):
+        q, v = _equilibrium_state(dyn, t, u)
+        return dyn.acceleration(t, q, v)[f]
+
+    r = residual(u)
+    for _ in range(50):
+        J = np.empty((len(f), len(u)))
+        for k in range(len(u)):
+            du = np.zeros_like(u)
+            du[k] = 1e-7
+            J[:, k] = (residual(u + du) - residual(u - du)) / 2e-7
+        step = np.linalg.lstsq(J, -r, rcond=None)[0]
+        u = u + step
+        r = residual(u)
+        if np.max(np.abs(r)) < tol and np.max(np.abs(step)) < 1e-12:
+            break
+    else:
+        raise RuntimeError(f"static equilibrium did not converge: residual {np.max(np.abs(r)):.3g} m/s^2")
+    log.info("equilibrium: z = %.6f m, roll = %.3g, pitch = %.3g rad, s = %s m", u[0], u[1], u[2], u[3:])
+    return _equilibrium_state(dyn, t, u)
+
+
+# --- output ---------------------------------------------------------------------------------------
+
+
+class _Recorder:
+    """Collects output samples as rows of the data-contract table."""
+
+    def __init__(self, dyn: RobotDynamics):
+        self.dyn = dyn
+        self.t: list[float] = []
+        self.q: list[np.ndarray] = []
+        self.v: list[np.ndarray] = []
+        self.a: list[np.ndarray] = []
+        self.rows: list[dict] = []
+        self.arm_cols = [
+            (a.name, a.n_joints, self.dyn.robot.arms[a.name]) for a in dyn.params.arms
+        ]
+
+    def record(self, t: float, q: np.ndarray, v: np.ndarray, ev: Evaluation) -> None:
+        dyn = self.dyn
+        R = base_rotation(q)
+        rpy = euler_xyz(R)
+        vw = R @ v[:3]
+        row = {
+            "t": t, "base_x": q[0], "base_y": q[1], "base_z": q[2],
+            "base_roll": rpy[0], "base_pitch": rpy[1], "base_yaw": rpy[2],
+            "base_vx": vw[0], "base_vy": vw[1], "base_vz": vw[2],
+        }
+        for i, w in enumerate(WHEEL_NAMES):
+            row[f"wheel_z_{w}"] = ev.wheel_centre[i, 2]
+            row[f"terrain_{w}"] = ev.ground[i]
+            row[f"susp_force_{w}"] = ev.suspension[i]
+            row[f"tire_force_{w}"] = ev.tire[i]
+        wrenches = dyn.arm_base_wrenches(q, v, ev.a)
+        k = 0
+        for name, n, ref in self.arm_cols:
+            for j in range(n):
+                row[f"{name}_q{j + 1}"] = q[ref.joints[j].idx_q]
+                row[f"{name}_tau{j + 1}"] = ev.tau_arm[k + j]
+            k += n
+            wr = wrenches[name]
+            for c, val in zip(("f1_x", "f1_y", "f1_z", "n1_x", "n1_y", "n1_z"), wr):
+                row[f"{name}_{c}"] = val
+        row["drive_FT"], row["drive_Ffric"], row["drive_Nn"] = ev.drive
+        self.rows.append(row)
+        self.t.append(t)
+        self.q.append(q.copy())
+        self.v.append(v.copy())
+        self.a.append(ev.a.copy())
+
+    def result(self, scenario: Scenario, info: dict) -> Result:
+        nq, nv = self.dyn.model.nq, self.dyn.model.nv
+        stack = lambda xs, n: np.array(xs).reshape(-1, n)  # noqa: E731
+        return Result(
+            t=np.array(self.t), q=stack(self.q, nq), v=stack(self.v, nv), a=stack(self.a, nv),
+            df=pd.DataFrame(self.rows), params=self.dyn.params, scenario_name=scenario.name, info=info,
+        )
+
+
+def _first_bad(dyn: RobotDynamics, q: np.ndarray, v: np.ndarray) -> str | None:
+    """Name of the first non-finite or runaway state entry, or None."""
+    model = dyn.model
+    bad_q = np.flatnonzero(~np.isfinite(q))
+    if bad_q.size:
+        j = next(j for j in range(1, model.njoints) if model.idx_qs[j] + model.nqs[j] > bad_q[0])
+        return f"q[{bad_q[0]}] ({model.names[j]}) = {q[bad_q[0]]}"
+    bad_v = np.flatnonzero(~np.isfinite(v) | (np.abs(v) > RUNAWAY_SPEED))
+    if bad_v.size:
+        j = next(j for j in range(1, model.njoints) if model.idx_vs[j] + model.nvs[j] > bad_v[0])
+        return f"v[{bad_v[0]}] ({model.names[j]}) = {v[bad_v[0]]}"
+    return None
+
+
+def simulate(
+    scenario: Scenario | None = None,
+    *,
+    duration: float | None = None,
+    dt: float | None = None,
+    progress: bool = False,
+    robot: Robot | None = None,
+    initial_state: tuple[np.ndarray, np.ndarray] | None = None,
+) -> Result:
+    """Simulate ``scenario`` (default: the paper's) and return its :class:`Result`.
+
+    Args:
+        scenario: What to simulate; default :meth:`Scenario.paper`.
+        duration: Overrides ``scenario.duration``, [s].
+        dt: Overrides ``scenario.dt``, [s].
+        progress: Show a progress bar (tqdm) on stderr.
+        robot: A pre-built robot of ``scenario.robot`` (saves building it).
+        initial_state: ``(q, v)`` to start from instead of the static equilibrium.
+
+    Raises:
+        StepTooLarge: If ``dt`` cannot resolve the wheel mode.
+        SimulationDiverged: If the state becomes non-finite or runs away; its
+            ``partial`` attribute holds the result up to then.
+    """
+    scenario = scenario if scenario is not None else Scenario.paper()
+    changes = {k: v for k, v in (("duration", duration), ("dt", dt)) if v is not None}
+    if "dt" in changes and "output_dt" not in changes:
+        ratio = max(1, round(scenario.output_dt / changes["dt"]))
+        changes["output_dt"] = ratio * changes["dt"]
+    scenario = scenario.replace(**changes) if changes else scenario
+    check_step(scenario.robot, scenario.dt)
+    robot = robot if robot is not None else build_robot(scenario.robot)
+    dyn = RobotDynamics(robot, scenario)
+    integ = Integrator(dyn)
+    q, v = initial_state if initial_state is not None else static_equilibrium(dyn, 0.0)
+    q, v = np.array(q, dtype=float), np.array(v, dtype=float)
+
+    h = scenario.dt
+    n_steps = int(round(scenario.duration / h))
+    every = int(round(scenario.output_dt / h))
+    rec = _Recorder(dyn)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_steps, unit="step", desc=scenario.name, leave=False, mininterval=0.5)
+    wall0 = time.perf_counter()
+
+    def info(steps, status):
+        wall = time.perf_counter() - wall0
+        sim = steps * h
+        return {
+            "status": status, "steps": steps, "dt": h, "output_dt": scenario.output_dt,
+            "wall_time": wall, "real_time_factor": sim / wall if wall > 0 else math.inf,
+            "us_per_step": 1e6 * wall / steps if steps else 0.0,
+        }
+
+    try:
+        for k in range(n_steps + 1):
+            t = k * h
+            ev = dyn.evaluate(t, q, v)
+            if k % every == 0:
+                rec.record(t, q, v, ev)
+            if k == n_steps:
+                break
+            q_new, v_new = integ.step(t, q, v, h, ev.a)
+            bad = _first_bad(dyn, q_new, v_new)
+            if bad is not None:
+                partial = rec.result(scenario, info(k, "diverged"))
+                raise SimulationDiverged(
+                    f"simulation diverged at t = {t + h:.6g} s: {bad}; the last good state is at "
+                    f"t = {t:.6g} s (base z = {q[2]:.6g} m); {len(rec.t)} samples kept",
+                    time=t + h, channel=bad, last_good_q=q, last_good_v=v, partial=partial,
+                )
+            q, v = q_new, v_new
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    return rec.result(scenario, info(n_steps, "ok"))

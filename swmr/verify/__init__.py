@@ -1,0 +1,21 @@
+"""Checks of swmr's models against each other: :mod:`swmr.verify.wrench` (closed form vs RNEA)."""
+
+from swmr.verify.wrench import (
+    TOLERANCE,
+    check_random_states,
+    check_trajectory,
+    compare_state,
+    locate_arms,
+    summarize,
+    worst_case,
+)
+
+__all__ = [
+    "TOLERANCE",
+    "check_random_states",
+    "check_trajectory",
+    "compare_state",
+    "locate_arms",
+    "summarize",
+    "worst_case",
+]
