@@ -288,7 +288,7 @@ def arm_kinematics(geom: ArmGeometry, base: BaseMotion, motion: ArmMotion) -> Ar
     # joint e's origin (on link e) and the lever from C_i to joint i+1 (correction 2)
     joints = R_C + l
     rt = r.copy()
-    pass
+    rt[:-1] += slide[1:]
     inertias = rotations @ geom.inertias @ np.transpose(rotations, (0, 2, 1))  # R I R^T
     return ArmKinematics(
         R_C=R_C, rotations=rotations, omega=omega, z=z, joints=joints, tip=R_C[-1] + r[-1],
