@@ -40,3 +40,49 @@ def three_arms_params():
         home=(0.0, -0.5, 0.9, 0.1, 0.2, 0.3),
     )
     return dataclasses.replace(PAPER, name="swmr_three_arms", arms=(one, three, six))
+
+
+# --- real arms from example-robot-data on the swmr base -----------------------------------------
+
+UR5_JOINTS = tuple(
+    f"ur5_{n}_joint" for n in ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
+)
+PANDA_JOINTS = tuple(f"panda_joint{j}" for j in range(1, 8))
+
+
+def example_robot_data_urdf(relative: str) -> str:
+    """Absolute path of a URDF shipped by the example-robot-data package (robots/<relative>)."""
+    import importlib.metadata
+
+    for f in importlib.metadata.files("example-robot-data") or ():
+        if str(f).endswith("example-robot-data/robots/" + relative):
+            return str(f.locate())
+    raise FileNotFoundError(f"example-robot-data ships no robots/{relative}")
+
+
+def ur5_panda_model():
+    """The swmr base (PAPER without arms) carrying a UR5 (mount tilted and turned) and a
+    Panda (fingers locked); returns ``(model, (ur5_geometry, panda_geometry))``, the
+    geometries read from the model's kinematic tree."""
+    import numpy as np
+    import pinocchio as pin
+
+    from swmr import build_robot
+    from swmr.arm_geometry import append_arm, arm_geometry_from_model
+
+    base = build_robot(dataclasses.replace(PAPER, name="swmr_ur5_panda", arms=()))
+    model = append_arm(
+        base.model,
+        example_robot_data_urdf("ur_description/urdf/ur5_robot.urdf"),
+        placement=pin.SE3(pin.rpy.rpyToMatrix(0.3, -0.2, 0.9), np.array([1.5, -0.8, 0.5])),
+        prefix="ur5_",
+    )
+    model = append_arm(
+        model,
+        example_robot_data_urdf("panda_description/urdf/panda.urdf"),
+        placement=pin.SE3(np.eye(3), np.array([-1.5, 0.8, 0.5])),
+        lock_joints=("panda_finger_joint1", "panda_finger_joint2"),
+    )
+    ur5 = arm_geometry_from_model(model, UR5_JOINTS, tip_frame="ur5_tool0", name="ur5")
+    panda = arm_geometry_from_model(model, PANDA_JOINTS, tip_frame="panda_hand_tcp", name="panda")
+    return model, (ur5, panda)
