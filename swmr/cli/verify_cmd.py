@@ -1,0 +1,72 @@
+"""``swmr verify``: check swmr's models against each other."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+
+def _report(table, tolerance: float) -> bool:
+    """Print the per-joint error table and the worst case; True when within ``tolerance``."""
+    import pandas as pd
+
+    from swmr.verify import summarize, worst_case
+
+    summary = summarize(table)
+    with pd.option_context("display.max_rows", None, "display.width", 160, "display.float_format", "{:.3e}".format):
+        click.echo(summary.to_string(index=False))
+    worst = worst_case(table)
+    unit = {"f": "N", "n": "N m", "tau": "N m or N"}[worst["quantity"]]
+    click.echo(
+        f"\nworst case: sample {worst['sample']}, arm {worst['arm']}, joint {worst['joint']} "
+        f"({worst['joint_name']}), {worst['quantity']}_{worst['component']}: closed form "
+        f"{worst['closed_form']:.17g} vs Pinocchio {worst['pinocchio']:.17g} [{unit}], "
+        f"abs err {worst['abs_err']:.3e}, rel err {worst['rel_err']:.3e} (tolerance {tolerance:.1e})"
+    )
+    ok = bool(worst["rel_err"] <= tolerance)
+    click.echo("OK" if ok else "FAILED: above tolerance")
+    return ok
+
+
+@click.group("verify")
+def verify_group() -> None:
+    """Check the models against each other."""
+
+
+@verify_group.command("wrench")
+@click.option("--states", "n_states", type=click.IntRange(min=1), default=200, show_default=True,
+              help="Number of random states (ignored with --trajectory).")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the random states.")
+@click.option("--trajectory", "result_dir", type=click.Path(exists=True, file_okay=False, path_type=Path),
+              help="Check every sample of a saved simulation result instead.")
+@click.option("--tolerance", type=float, default=None,
+              help="Largest accepted relative error [-] (default swmr.verify.TOLERANCE = 1e-9).")
+@click.option("--csv", "csv_path", type=click.Path(dir_okay=False, path_type=Path),
+              help="Also write the full error table (one row per sample, arm, joint, component).")
+def wrench_cmd(n_states: int, seed: int, result_dir: Path | None, tolerance: float | None, csv_path: Path | None):
+    """Closed-form joint wrenches and torques (paper eqs 18-20) vs Pinocchio's RNEA.
+
+    Random states of the paper robot (any base orientation, end-effector wrenches), or
+    every sample of a saved result. Exits with status 1 above the tolerance.
+    """
+    from swmr import PAPER, build_robot
+    from swmr.verify import TOLERANCE, check_random_states, check_trajectory
+
+    tol = TOLERANCE if tolerance is None else tolerance
+    if result_dir is not None:
+        from swmr.result import Result  # the simulation's module, imported only when needed
+
+        result = Result.load(result_dir)
+        robot = build_robot(result.params)
+        click.echo(f"{robot.params.name}: {len(result.t)} samples of {result_dir}", err=True)
+        table = check_trajectory(robot, result.q, result.v, result.a)
+    else:
+        robot = build_robot(PAPER)
+        click.echo(f"{robot.params.name}: {n_states} random states, seed {seed}", err=True)
+        table = check_random_states(robot, n_states, seed)
+    if csv_path is not None:
+        table.to_csv(csv_path, index=False, float_format="%.17g")
+    if not _report(table, tol):
+        sys.exit(1)
