@@ -19,14 +19,15 @@ The torque-driven option feeds a computed-torque law through ABA instead.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import cho_factor, cho_solve
+from scipy.linalg.lapack import dposv
 
 from swmr.forces import CourseKeeper, suspension_preload, tire_force
-from swmr.frames import base_rotation, euler_xyz
+from swmr.frames import base_rotation
 from swmr.maneuver import Scenario
 from swmr.model import Robot
 from swmr.params import WHEEL_NAMES
@@ -78,6 +79,9 @@ class RobotDynamics:
         self.iq_arm = robot.arm_idx_q
         self.iv_arm = robot.arm_idx_v
         self.iv_free = np.sort(np.concatenate([np.arange(6), self.iv_s]))
+        self._ix_ff = np.ix_(self.iv_free, self.iv_free)
+        self._ix_pf = np.ix_(self.iv_arm, self.iv_free)
+        self._zero3 = np.zeros(3)
         self.wheel_joint = [robot.wheels[w].joint.joint_id for w in WHEEL_NAMES]
         self.r_w = np.array(self.params.wheel.positions)  # (4, 3) base frame
         self.radius = self.params.wheel.radius
@@ -87,10 +91,10 @@ class RobotDynamics:
         self._trajectories = [
             (scenario.arm_trajectory(a.name), robot.arms[a.name].idx_q) for a in self.params.arms
         ]
+        self._arm_cache: dict[float, tuple] = {}
         self.fext = pin.StdVec_Force()
         for _ in range(model.njoints):
             self.fext.append(pin.Force.Zero())
-        self._zero_force = pin.Force.Zero()
 
         q_home = robot.home_configuration()
         self.preload = suspension_preload(self.params, self._sprung_com_xy(q_home))
@@ -110,11 +114,19 @@ class RobotDynamics:
 
     def arm_reference(self, t: float):
         """Arm joint values, rates and accelerations at ``t`` [s], in ``arm_idx`` order."""
+        cached = self._arm_cache.get(t)
+        if cached is not None:
+            return cached
         if not self._trajectories:
             z = np.zeros(0)
-            return z, z, z
-        parts = [traj(t) for traj, _ in self._trajectories]
-        return tuple(np.concatenate([p[k] for p in parts]) for k in range(3))
+            out = (z, z, z)
+        else:
+            parts = [traj(t) for traj, _ in self._trajectories]
+            out = tuple(np.concatenate([p[k] for p in parts]) for k in range(3))
+        if len(self._arm_cache) > 8:
+            self._arm_cache.clear()
+        self._arm_cache[t] = out
+        return out
 
     def impose_arms(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
         """Overwrite the arm joints of (q, v) in place with the reference at ``t``."""
@@ -126,6 +138,11 @@ class RobotDynamics:
     # --- forces -----------------------------------------------------------------------------------
 
     def _forces(self, t, q, v):
+        """Suspension, tire and course-keeper forces; fills ``self.fext``.
+
+        Returns ``(tau, centre, ground, susp, tire, drive)`` with ``tau`` the
+        generalized joint forces of the suspensions, shape ``(nv,)``.
+        """
         R = base_rotation(q)
         p = q[:3]
         v_lin, w = v[:3], v[3:6]
@@ -133,73 +150,90 @@ class RobotDynamics:
         r = self.r_w.copy()
         r[:, 2] += s
         centre = p + r @ R.T
-        vel_b = v_lin + np.cross(w, r)
+        # wheel-centre velocity, base frame: v + w x r + sdot e_z  (w x r = r @ skew(w).T)
+        vel_b = v_lin + r @ np.array([[0.0, w[2], -w[1]], [-w[2], 0.0, w[0]], [w[1], -w[0], 0.0]])
         vel_b[:, 2] += sd
         vel = vel_b @ R.T
-        ground = self.terrain.height(centre[:, 0], centre[:, 1])
-        gx, gy = self.terrain.gradient(centre[:, 0], centre[:, 1])
+        ground, gx, gy = self.terrain.height_and_slope(centre[:, 0], centre[:, 1])
         penetration = ground + self.radius - centre[:, 2]
         rate = gx * vel[:, 0] + gy * vel[:, 1] - vel[:, 2]
         tire = tire_force(self.params, penetration, rate)
         susp = self.preload + self.k_s * s + self.c_s * sd
 
+        # course keeper, on the base CM in the world frame
         x_ref, v_ref, a_ref = self.speed(t)
-        rpy = euler_xyz(R)
-        w_world = R @ w
-        v_world = R @ v_lin
-        ft, ffric, nn = self.keeper(x_ref, v_ref, a_ref, p, v_world, rpy[2], w_world[2])
-        contact = tire > 0.0
-        n_contact = int(contact.sum())
-        horizontal = np.zeros(3)
-        if n_contact:
-            c, sn = np.cos(rpy[2]), np.sin(rpy[2])
-            horizontal = np.array([ft * c - ffric * sn, ft * sn + ffric * c, 0.0]) / n_contact
+        yaw = math.atan2(-R[0, 1], R[0, 0])
+        yaw_rate = R[2] @ w
+        ft, ffric, nn = self.keeper(x_ref, v_ref, a_ref, p, R @ v_lin, yaw, yaw_rate)
 
+        # world forces on the wheels at their contact points
+        force = np.zeros((4, 3))
+        force[:, 2] = tire
+        contact = tire > 0.0
+        n_contact = int(np.count_nonzero(contact))
+        if n_contact and (ft or ffric):
+            c, sn = math.cos(yaw), math.sin(yaw)
+            force[contact, 0] += (ft * c - ffric * sn) / n_contact
+            force[contact, 1] += (ft * sn + ffric * c) / n_contact
+        # moment about the wheel centre of a force at (centre + lever e_z), lever = ground - centre_z
+        lever = ground - centre[:, 2]
+        moment = np.zeros((4, 3))
+        moment[:, 0] = -lever * force[:, 1]
+        moment[:, 1] = lever * force[:, 0]
+        f_local = force @ R  # rows R^T F: the wheel joint frame is parallel to the base frame
+        m_local = moment @ R
         fext = self.fext
         for i, jid in enumerate(self.wheel_joint):
-            force = np.array([0.0, 0.0, tire[i]])
-            if contact[i]:
-                force += horizontal
-            lever = np.array([0.0, 0.0, ground[i] - centre[i, 2]])  # contact point - centre, world
-            fext[jid] = pin.Force(R.T @ force, R.T @ np.cross(lever, force))
-        fext[1] = pin.Force(np.zeros(3), R.T @ np.array([0.0, 0.0, nn]))
-        return centre, ground, susp, tire, (ft, ffric, nn)
+            fext[jid] = pin.Force(f_local[i], m_local[i])
+        fext[1] = pin.Force(self._zero3, nn * R[2])  # R^T (0, 0, Nn) = Nn * (row 2 of R)
+        tau = np.zeros(self.model.nv)
+        tau[self.iv_s] = -susp
+        return tau, centre, ground, susp, tire, (ft, ffric, nn)
 
     # --- the derivative ---------------------------------------------------------------------------
 
-    def evaluate(self, t: float, q: np.ndarray, v: np.ndarray) -> Evaluation:
-        """Forces, accelerations and arm torques at time ``t`` [s], state (q, v)."""
-        model, data = self.model, self.data
-        centre, ground, susp, tire, drive = self._forces(t, q, v)
-        tau = np.zeros(model.nv)
-        tau[self.iv_s] = -susp
-        qa, va, aa = self.arm_reference(t)
-        if self.prescribed or not len(self.iv_arm):
-            a, tau_arm = self._hybrid(q, v, tau, aa)
-        else:
-            # torque-driven arms: computed torque on the tracking error, then ABA
-            kp, kd = 400.0, 40.0  # [1/s^2], [1/s]: a critically damped 20 rad/s loop
-            a_des = aa + kd * (va - v[self.iv_arm]) + kp * (qa - q[self.iq_arm])
-            _, tau_arm = self._hybrid(q, v, tau, a_des)
-            tau[self.iv_arm] = tau_arm
-            a = pin.aba(model, data, q, v, tau, self.fext)
-        return Evaluation(a, tau_arm, centre, ground, susp, tire, drive)
-
-    def _hybrid(self, q, v, tau, a_arm):
-        """Free accelerations and arm torques for given arm accelerations ``a_arm``."""
-        model, data, f, p = self.model, self.data, self.iv_free, self.iv_arm
-        a = np.zeros(model.nv)
-        a[p] = a_arm
-        b = pin.rnea(model, data, q, v, a, self.fext)
-        M = pin.crba(model, data, q)  # only the upper triangle is filled
-        M = np.triu(M) + np.triu(M, 1).T
-        a_f = cho_solve(cho_factor(M[np.ix_(f, f)], check_finite=False), tau[f] - b[f], check_finite=False)
-        a[f] = a_f
-        return a, b[p] + M[np.ix_(p, f)] @ a_f
-
     def acceleration(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Pinocchio acceleration ``a = dv/dt`` at time ``t`` [s], shape ``(nv,)``."""
-        return self.evaluate(t, q, v).a
+        tau = self._forces(t, q, v)[0]
+        qa, va, aa = self.arm_reference(t)
+        if self.prescribed or not len(self.iv_arm):
+            return self._hybrid(q, v, tau, aa)[0]
+        tau[self.iv_arm] = self._computed_torque(q, v, tau, qa, va, aa)
+        return pin.aba(self.model, self.data, q, v, tau, self.fext)
+
+    def evaluate(self, t: float, q: np.ndarray, v: np.ndarray) -> Evaluation:
+        """Forces, accelerations and arm torques at time ``t`` [s], state (q, v)."""
+        tau, centre, ground, susp, tire, drive = self._forces(t, q, v)
+        qa, va, aa = self.arm_reference(t)
+        if self.prescribed or not len(self.iv_arm):
+            a, tau_arm = self._hybrid(q, v, tau, aa, torques=True)
+        else:
+            tau_arm = self._computed_torque(q, v, tau, qa, va, aa)
+            tau[self.iv_arm] = tau_arm
+            a = pin.aba(self.model, self.data, q, v, tau, self.fext)
+        return Evaluation(a, tau_arm, centre, ground, susp, tire, drive)
+
+    def _computed_torque(self, q, v, tau, qa, va, aa):
+        """Arm torques of a computed-torque law tracking the reference (torque-driven arms)."""
+        kp, kd = 400.0, 40.0  # [1/s^2], [1/s]: a critically damped 20 rad/s loop
+        a_des = aa + kd * (va - v[self.iv_arm]) + kp * (qa - q[self.iq_arm])
+        return self._hybrid(q, v, tau, a_des, torques=True)[1]
+
+    def _hybrid(self, q, v, tau, a_arm, torques=False):
+        """Free accelerations (and arm torques) for given arm accelerations ``a_arm``."""
+        model, data = self.model, self.data
+        a = np.zeros(model.nv)
+        a[self.iv_arm] = a_arm
+        b = pin.rnea(model, data, q, v, a, self.fext)
+        M = pin.crba(model, data, q)  # the binding returns the full symmetric matrix
+        f = self.iv_free
+        _, a_f, info = dposv(M[self._ix_ff], tau[f] - b[f], lower=0)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"mass matrix not positive definite (LAPACK dposv info {info})")
+        a[f] = a_f
+        if not torques:
+            return a, None
+        return a, b[self.iv_arm] + M[self._ix_pf] @ a_f
 
     # --- joint wrenches ---------------------------------------------------------------------------
 

@@ -38,12 +38,20 @@ class Terrain(Protocol):
     def gradient(self, x, y) -> tuple[np.ndarray, np.ndarray]:
         """Slopes (dh/dx, dh/dy) at (x, y), [-]."""
 
+    def height_and_slope(self, x, y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Height and both slopes at once (the simulation's query, a few points)."""
+
     def normal(self, x, y) -> np.ndarray:
         """Upward unit normal at (x, y), shape ``(..., 3)``."""
 
 
 class _Surface:
-    """Shared ``normal`` from ``gradient``."""
+    """Shared ``normal`` from ``gradient``, and the simulation's combined query."""
+
+    def height_and_slope(self, x, y):
+        """``(height, dh/dx, dh/dy)`` at points (x, y), each of the points' shape."""
+        hx, hy = self.gradient(x, y)
+        return self.height(x, y), hx, hy
 
     def normal(self, x, y) -> np.ndarray:
         hx, hy = self.gradient(x, y)
@@ -63,6 +71,10 @@ class Flat(_Surface):
     def gradient(self, x, y):
         shape = np.broadcast(np.asarray(x), np.asarray(y)).shape
         return np.zeros(shape), np.zeros(shape)
+
+    def height_and_slope(self, x, y):
+        n = len(x)
+        return np.full(n, float(self.level)), np.zeros(n), np.zeros(n)
 
 
 def _smoothstep5(u):
@@ -110,6 +122,20 @@ class TrackProfile:
         wave_start = self.flat_end + self.quintic_length
         phase = 2.0 * np.pi * np.maximum(x - wave_start, 0.0) / self.wavelength
         return np.where(x < wave_start, self.rise * _smoothstep5(u), 0.5 * self.rise * (1.0 + np.cos(phase)))
+
+    def scalar(self, x: float) -> tuple[float, float]:
+        """Height and slope at one x, in plain floats (the simulation's fast path)."""
+        if x <= self.flat_end:
+            return 0.0, 0.0
+        u = (x - self.flat_end) / self.quintic_length
+        if u < 1.0:
+            return (
+                self.rise * u * u * u * (10.0 + u * (-15.0 + 6.0 * u)),
+                self.rise * 30.0 * u * u * (1.0 - u) ** 2 / self.quintic_length,
+            )
+        k = 2.0 * math.pi / self.wavelength
+        phase = k * (x - self.flat_end - self.quintic_length)
+        return 0.5 * self.rise * (1.0 + math.cos(phase)), -0.5 * self.rise * k * math.sin(phase)
 
     def slope(self, x):
         x = np.asarray(x, dtype=float)
@@ -160,6 +186,26 @@ class PaperTerrain(_Surface):
         w, dw = self._weight(y)
         hr, hl = self.right.height(x), self.left.height(x)
         return (1.0 - w) * self.right.slope(x) + w * self.left.slope(x), dw * (hl - hr)
+
+    def height_and_slope(self, x, y):
+        n = len(x)
+        h, hx, hy = np.empty(n), np.empty(n), np.empty(n)
+        for i in range(n):
+            xi, yi = float(x[i]), float(y[i])
+            hr, sr = self.right.scalar(xi)
+            hl, sl = self.left.scalar(xi)
+            u = yi / self.blend + 0.5
+            if u <= 0.0:
+                h[i], hx[i], hy[i] = hr, sr, 0.0
+            elif u >= 1.0:
+                h[i], hx[i], hy[i] = hl, sl, 0.0
+            else:
+                w = u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
+                dw = 30.0 * u * u * (1.0 - u) ** 2 / self.blend
+                h[i] = (1.0 - w) * hr + w * hl
+                hx[i] = (1.0 - w) * sr + w * sl
+                hy[i] = dw * (hl - hr)
+        return h, hx, hy
 
 
 @dataclass(frozen=True)
