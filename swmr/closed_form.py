@@ -193,6 +193,14 @@ def skew(a: np.ndarray) -> np.ndarray:
     return out
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` over the last axis (shapes broadcast); faster than ``np.cross`` on small arrays."""
+    a, b = np.asarray(a), np.asarray(b)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
     """Rotation by ``angle`` [rad] about the unit vector ``axis`` (Rodrigues)."""
     K = skew(axis)
@@ -243,7 +251,7 @@ def arm_kinematics(geom: ArmGeometry, base: BaseMotion, motion: ArmMotion) -> Ar
     omega0 = base.nu[3:]
     omega = omega0 + np.cumsum((Delta * qdot)[:, None] * z, axis=0)  # (8)
     omega_parent = np.vstack([omega0, omega[:-1]])
-    zdot = np.cross(omega_parent, z)  # z_j is fixed in link j-1
+    zdot = _cross(omega_parent, z)  # z_j is fixed in link j-1
 
     # (7a): R_Ci = R_C0 + r_0 + sum_{j<=i} [(Delta_ij r_j - l_j) + delta_j q_j z_j]
     lower = np.tril(np.ones((P, P)))  # [i, j] = 1 for j <= i
@@ -252,10 +260,10 @@ def arm_kinematics(geom: ArmGeometry, base: BaseMotion, motion: ArmMotion) -> Ar
     R_C = base.position + r0 + a_ij.sum(axis=1)
 
     # d/dt of the direct-path terms: body-fixed vectors turn with their link
-    rdot, ldot = np.cross(omega, r), np.cross(omega, l)
+    rdot, ldot = _cross(omega, r), _cross(omega, l)
     slidedot = (delta * qdot)[:, None] * z + (delta * q)[:, None] * zdot
     ad_ij = strict[:, :, None] * rdot[None] + lower[:, :, None] * (slidedot - ldot)[None]
-    r0dot = np.cross(omega0, r0)
+    r0dot = _cross(omega0, r0)
 
     # Jq_j (14): [Delta_1 z_1, ..., Delta_j z_j, 0 ...], shape (P, 3, P), and its derivative
     cols = (Delta[:, None] * z).T  # (3, P)
@@ -335,8 +343,8 @@ def arm_wrenches(
     Q[np.arange(P), :, np.arange(P), :] = m[:, None, None] * skew(-kin.l)
     QD = Q.reshape(P, 3, 3 * P) @ D
     Iw = np.einsum("iab,ib->ia", kin.inertias, kin.omega)
-    euler = np.einsum("iab,ib->ia", kin.inertias, kin.alpha) + np.cross(kin.omega, Iw)
-    n = n_ee + np.cross(P_EE, f_ee) + np.cumsum((QD + euler)[::-1], axis=0)[::-1]
+    euler = np.einsum("iab,ib->ia", kin.inertias, kin.alpha) + _cross(kin.omega, Iw)
+    n = n_ee + _cross(P_EE, f_ee) + np.cumsum((QD + euler)[::-1], axis=0)[::-1]
 
     # (20): tau_e = n_e . z_e (revolute), f_e . z_e (prismatic)
     tau = np.where(geom.prismatic, np.einsum("ia,ia->i", f, kin.z), np.einsum("ia,ia->i", n, kin.z))
