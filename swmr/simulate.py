@@ -141,6 +141,14 @@ def static_equilibrium(dyn: RobotDynamics, t: float = 0.0, *, tol: float = 1e-11
         return dyn.acceleration(t, q, v)[f]
 
     r = residual(u)
+    if not np.all(np.isfinite(r)):
+        q, v = _equilibrium_state(dyn, t, u)
+        ev = dyn.evaluate(t, q, v)
+        raise SimulationDiverged(
+            f"the initial state at t = {t} s gives non-finite accelerations (ground under the wheels: "
+            f"{np.round(ev.ground, 6).tolist()} m, tire forces {np.round(ev.tire, 3).tolist()} N)",
+            time=t, channel="initial state", last_good_q=q, last_good_v=v,
+        )
     for _ in range(50):
         J = np.empty((len(f), len(u)))
         for k in range(len(u)):
