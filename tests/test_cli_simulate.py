@@ -1,0 +1,97 @@
+"""`swmr simulate` as a user runs it, and Result files round-tripping."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+from swmr.cli import main
+from swmr.errors import SimulationDiverged
+from swmr.result import CONTRACT_COLUMNS, Result
+
+
+@pytest.fixture(scope="module")
+def cli_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run") / "paper"
+    script = Path(sys.executable).with_name("swmr")  # the console script pip installed
+    command = [str(script)] if script.exists() else [sys.executable, "-m", "swmr"]
+    proc = subprocess.run(
+        command + ["simulate", "--duration", "2", "--out", str(out)],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    return out, proc.stdout
+
+
+def test_cli_writes_every_contract_column(cli_run):
+    out, stdout = cli_run
+    for name in ("timeseries.csv", "summary.json", "state.npz", "robot.json", "base_motion.png", "terrain.png"):
+        assert (out / name).exists(), name
+    df = pd.read_csv(out / "timeseries.csv")
+    assert set(CONTRACT_COLUMNS) <= set(df.columns)
+    assert np.isfinite(df.to_numpy(dtype=float)).all()
+    assert df["t"].iloc[-1] == pytest.approx(2.0)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scenario"] == "paper" and summary["real_time_factor"] > 0
+    assert "real-time factor" in stdout and "tire FR" in stdout
+
+
+def test_result_load_round_trips(cli_run):
+    out, _ = cli_run
+    res = Result.load(out)
+    with np.load(out / "state.npz") as z:
+        np.testing.assert_array_equal(res.q, z["q"])
+    again = Result.load(res.save(out.parent / "copy"))
+    np.testing.assert_array_equal(again.q, res.q)
+    np.testing.assert_array_equal(again.a, res.a)
+    # CSV keeps 17 significant digits: doubles survive exactly
+    pd.testing.assert_frame_equal(again.df, res.df, check_exact=True)
+    assert again.params == res.params
+
+
+def test_parquet_round_trips(tmp_path):
+    res = CliRunner().invoke(main, ["simulate", "--duration", "0.2", "--out", str(tmp_path), "--format", "parquet", "--no-plot"])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "timeseries.parquet").exists() and not (tmp_path / "base_motion.png").exists()
+    loaded = Result.load(tmp_path)
+    assert set(CONTRACT_COLUMNS) <= set(loaded.df.columns)
+
+
+def test_cli_saves_the_samples_before_a_divergence(tmp_path, monkeypatch):
+    """A diverging run exits non-zero with the reason, and its samples are on disk."""
+    import swmr.simulate as sim
+
+    real = sim.simulate
+
+    def diverging(scenario, **kw):
+        good = real(scenario, duration=0.1)
+        raise SimulationDiverged("simulation diverged at t = 0.105 s: v[2] (root_joint) = nan",
+                                 time=0.105, channel="v[2]", last_good_q=good.q[-1], last_good_v=good.v[-1],
+                                 partial=good)
+
+    monkeypatch.setattr(sim, "simulate", diverging)
+    res = CliRunner().invoke(main, ["simulate", "--out", str(tmp_path), "--no-plot"])
+    assert res.exit_code != 0
+    assert "diverged at t = 0.105 s" in res.output
+    assert len(Result.load(tmp_path)) == 11
+
+
+def test_bad_scenario_file_is_reported(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("duration_s = -1.0\n")
+    res = CliRunner().invoke(main, ["simulate", str(bad), "--no-plot", "--out", str(tmp_path / "o")])
+    assert res.exit_code != 0 and "duration" in res.output
+
+
+def test_model_command_json():
+    res = CliRunner().invoke(main, ["model", "--json"])
+    data = json.loads(res.output)
+    assert data["nq"] == 17 and data["nv"] == 16 and data["total_mass"] == 27_436.0
+    assert "susp_FR" in data["joints"] and "armL_q3" in data["joints"]
