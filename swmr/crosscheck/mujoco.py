@@ -1,0 +1,504 @@
+"""Model C: the same robot in MuJoCo, an independent engine.
+
+The MJCF is generated from the same :class:`~swmr.params.RobotParams` as the
+Pinocchio model (:func:`mjcf_string`; never kept by hand): a free joint for the
+base (inertial frame at the base CM), a slide joint along the base z axis for
+each wheel, a hinge (or slide) joint per arm joint with the same link masses,
+CMs and inertias, and a motor on every arm joint. Contacts are disabled: the
+ground acts only through the force laws.
+
+The force laws are those of model A (:mod:`swmr.forces`, :mod:`swmr.dynamics`),
+recomputed from MuJoCo's own kinematics in a passive callback
+(``mujoco.set_mjcb_passive``), so that MuJoCo's RK4 re-evaluates them at every
+stage (forces written to ``xfrc_applied`` would be frozen over a step):
+
+- suspension: ``-F_s`` in each slide joint (``qfrc_passive``);
+- tire (vertical) and course keeper FT, Ffric (shared by the wheels in contact):
+  world forces at the contact point below each wheel centre, through
+  ``mj_applyFT``;
+- heading moment Nn: a pure moment about world z on the base.
+
+The arm motion is prescribed by computed torque in the control callback (called
+at every RK4 stage after the passive forces): with MuJoCo's own mass matrix
+``M`` (``mj_fullM``) and ``f = qfrc_passive - qfrc_bias``, the free
+accelerations solve ``M_ff a_f = f_f - M_fp a_p`` and the motors apply
+``tau_p = M_pf a_f + M_pp a_p - f_p``, where ``a_p`` is the reference
+acceleration plus a stiff PD correction of the (integration-level) drift.
+
+Interaction wrench: from MuJoCo's ``cfrc_int`` after ``mj_rnePostConstraint``
+(the force of the parent on the body, ``[torque; force]`` about the subtree CM
+of the kinematic tree's root, world axes), moved to the arm's joint-1 anchor.
+
+State conventions (the mapping lives in :func:`qpos_qvel_from_pinocchio` and
+:func:`pinocchio_from_qpos_qvel`): MuJoCo's free joint has ``qpos = [p; quat
+w,x,y,z]`` and ``qvel = [world linear velocity; body-frame angular velocity]``;
+Pinocchio's has the quaternion x,y,z,w and both velocity parts in the base frame.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pandas as pd
+
+from swmr.errors import SwmrError
+from swmr.forces import CourseKeeper, suspension_preload, tire_force
+from swmr.frames import a_from_nudot, euler_xyz
+from swmr.maneuver import Scenario
+from swmr.params import WHEEL_NAMES, JointType, RobotParams
+from swmr.result import Result
+
+log = logging.getLogger(__name__)
+
+
+class MujocoNotInstalled(SwmrError, ImportError):
+    """The optional dependency ``mujoco`` is missing."""
+
+
+def _mujoco():
+    """Import MuJoCo lazily, with a message that says how to get it."""
+    try:
+        import mujoco
+    except ImportError as err:
+        raise MujocoNotInstalled(
+            "model C needs MuJoCo, an optional dependency: pip install 'swmr[mujoco]' "
+            f"(import failed: {err})"
+        ) from err
+    return mujoco
+
+
+# --- MJCF from the parameters -----------------------------------------------------------------
+
+
+def _f(values) -> str:
+    return " ".join(repr(float(x)) for x in np.ravel(values))
+
+
+def _fullinertia(I: np.ndarray) -> str:
+    """MJCF ``fullinertia`` order: ixx iyy izz ixy ixz iyz."""
+    return _f([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])
+
+
+def _quat_wxyz_from_rpy(rpy) -> np.ndarray:
+    """URDF roll-pitch-yaw (fixed axes x, y, z: ``Rz Ry Rx``) as a unit quaternion w, x, y, z."""
+    r, p, y = (0.5 * float(a) for a in rpy)
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return np.array([
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+    ])  # fmt: skip
+
+
+def mjcf_string(params: RobotParams, *, dt: float = 5e-3) -> str:
+    """MJCF text of the robot described by ``params``.
+
+    Bodies: ``base`` (free joint ``root``), ``wheel_<W>`` (slide joint ``susp_<W>``
+    along the base z axis, body origin at the wheel centre at zero travel),
+    ``<arm>_link<j>`` (joint ``<arm>_q<j>`` at the body origin, inertial at the
+    link CM), one motor per arm joint named like the joint. Geoms are visual only
+    (no contact, no inertia).
+
+    Args:
+        params: Robot parameters.
+        dt: MuJoCo time step, [s]; the integrator is RK4.
+    """
+    root = ET.Element("mujoco", model=params.name)
+    ET.SubElement(root, "compiler", angle="radian", inertiafromgeom="false", autolimits="true")
+    option = ET.SubElement(
+        root, "option", timestep=repr(float(dt)), integrator="RK4", gravity=_f([0.0, 0.0, -params.gravity])
+    )
+    ET.SubElement(option, "flag", contact="disable")
+    default = ET.SubElement(root, "default")
+    ET.SubElement(default, "geom", contype="0", conaffinity="0", group="1")
+    ET.SubElement(default, "joint", damping="0", armature="0", frictionloss="0")
+    world = ET.SubElement(root, "worldbody")
+
+    base = ET.SubElement(world, "body", name="base", pos="0 0 0")
+    ET.SubElement(base, "freejoint", name="root")
+    ET.SubElement(base, "inertial", pos="0 0 0", mass=repr(params.base.mass),
+                  fullinertia=_fullinertia(params.base.inertia_matrix))
+    ET.SubElement(base, "geom", type="box", size=_f(0.5 * np.array(params.base.size)), rgba="0.85 0.55 0.1 1")
+
+    wheel = params.wheel
+    for name, position in zip(WHEEL_NAMES, wheel.positions):
+        body = ET.SubElement(base, "body", name=f"wheel_{name}", pos=_f(position))
+        ET.SubElement(body, "joint", name=f"susp_{name}", type="slide", axis="0 0 1")
+        ET.SubElement(body, "inertial", pos="0 0 0", mass=repr(wheel.mass),
+                      fullinertia=_fullinertia(wheel.inertia_matrix))
+        ET.SubElement(body, "geom", type="cylinder", size=_f([wheel.radius, 0.5 * wheel.width]),
+                      euler=_f([math.pi / 2, 0.0, 0.0]), rgba="0.15 0.15 0.15 1")
+
+    actuator = ET.SubElement(root, "actuator")
+    for arm in params.arms:
+        parent = base
+        pos = np.asarray(arm.mount, dtype=float)
+        quat = _quat_wxyz_from_rpy(arm.mount_rpy)
+        for j in range(arm.n_joints):
+            attrs = {"name": f"{arm.name}_link{j + 1}", "pos": _f(pos)}
+            if j == 0:
+                attrs["quat"] = _f(quat)
+            body = ET.SubElement(parent, "body", **attrs)
+            kind = "slide" if arm.joint_types[j] is JointType.PRISMATIC else "hinge"
+            ET.SubElement(body, "joint", name=arm.joint_names[j], type=kind, axis=_f(arm.joint_axes[j]))
+            ET.SubElement(body, "inertial", pos=_f(arm.link_com(j)), mass=repr(arm.link_masses[j]),
+                          fullinertia=_fullinertia(arm.link_inertia(j)))
+            seg = arm.joint_offset(j)
+            ET.SubElement(body, "geom", type="capsule", fromto=_f([0, 0, 0, *seg]),
+                          size=repr(arm.link_radii[j]), rgba="0.2 0.4 0.8 1")
+            ET.SubElement(actuator, "motor", name=arm.joint_names[j], joint=arm.joint_names[j], gear="1")
+            parent, pos = body, seg
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode")
+
+
+# --- the model and its force laws -------------------------------------------------------------
+
+
+class MujocoRobot:
+    """The MuJoCo model of a scenario's robot, with the swmr force laws installed.
+
+    Args:
+        scenario: Robot, terrain, manoeuvre; ``scenario.dt`` is MuJoCo's time step.
+        kp, kd: Gains of the drift correction of the prescribed arm motion,
+            [1/s^2] and [1/s].
+    """
+
+    def __init__(self, scenario: Scenario, *, kp: float = 1e4, kd: float = 200.0):
+        mj = self.mj = _mujoco()
+        self.scenario = scenario
+        self.params = params = scenario.robot
+        try:
+            self.model = mj.MjModel.from_xml_string(mjcf_string(params, dt=scenario.dt))
+        except ValueError as err:
+            raise SwmrError(f"MuJoCo rejected the generated MJCF of {params.name!r}: {err}") from err
+        m = self.model
+        self.data = mj.MjData(m)
+        self.kp, self.kd = kp, kd
+        body = lambda n: mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, n)  # noqa: E731
+        joint = lambda n: mj.mj_name2id(m, mj.mjtObj.mjOBJ_JOINT, n)  # noqa: E731
+        self.base_body = body("base")
+        self.wheel_body = np.array([body(f"wheel_{w}") for w in WHEEL_NAMES])
+        j_s = [joint(f"susp_{w}") for w in WHEEL_NAMES]
+        self.qadr_s = m.jnt_qposadr[j_s]
+        self.dadr_s = m.jnt_dofadr[j_s]
+        names = [n for a in params.arms for n in a.joint_names]
+        j_a = [joint(n) for n in names]
+        self.arm_joint_ids = np.array(j_a, dtype=int)
+        self.qadr_a = m.jnt_qposadr[j_a] if names else np.zeros(0, int)
+        self.dadr_a = m.jnt_dofadr[j_a] if names else np.zeros(0, int)
+        self.act_a = np.array([mj.mj_name2id(m, mj.mjtObj.mjOBJ_ACTUATOR, n) for n in names], dtype=int)
+        self.arm_link1 = {a.name: body(f"{a.name}_link1") for a in params.arms}
+        self.arm_joint1 = {a.name: joint(a.joint_names[0]) for a in params.arms}
+        self.free = np.array(sorted(set(range(m.nv)) - set(self.dadr_a.tolist())), dtype=int)
+        self._ix_ff = np.ix_(self.free, self.free)
+        self._ix_fp = np.ix_(self.free, self.dadr_a)
+        self._ix_pf = np.ix_(self.dadr_a, self.free)
+        self._ix_pp = np.ix_(self.dadr_a, self.dadr_a)
+
+        self.r_w = np.array(params.wheel.positions)
+        self.radius = params.wheel.radius
+        self.terrain = scenario.terrain
+        self.speed = scenario.maneuver.speed
+        self._trajectories = [scenario.arm_trajectory(a.name) for a in params.arms]
+        self.preload, yaw_inertia = self._home_properties()
+        self.keeper = CourseKeeper(scenario.maneuver.keeper, float(np.sum(m.body_mass)), yaw_inertia)
+        self._M = np.zeros((m.nv, m.nv))
+        self._qfrc = np.zeros(m.nv)
+        self.last: dict = {}
+
+    def _home_properties(self) -> tuple[np.ndarray, float]:
+        """Suspension preloads [N] (from MuJoCo's own CM of the sprung mass at home) and
+        the yaw inertia of the whole robot about the base z axis [kg m^2] (mass matrix)."""
+        mj, m = self.mj, self.model
+        d = mj.MjData(m)
+        d.qpos[:] = m.qpos0
+        for arm in self.params.arms:
+            for j, name in enumerate(arm.joint_names):
+                d.qpos[m.jnt_qposadr[mj.mj_name2id(m, mj.mjtObj.mjOBJ_JOINT, name)]] = arm.home[j]
+        mj.mj_forward(m, d)
+        total = float(np.sum(m.body_mass))
+        wheels = self.params.wheel.mass * self.r_w.sum(axis=0)
+        com = (total * d.subtree_com[self.base_body] - wheels) / self.params.sprung_mass
+        M = np.zeros((m.nv, m.nv))
+        _full_mass(mj, m, d, M)
+        return suspension_preload(self.params, com[:2]), float(M[5, 5])
+
+    def arm_reference(self, t: float):
+        """Arm joint values, rates, accelerations at ``t`` [s], joints of all arms in order."""
+        if not self._trajectories:
+            z = np.zeros(0)
+            return z, z, z
+        parts = [traj(t) for traj in self._trajectories]
+        return tuple(np.concatenate([p[k] for p in parts]) for k in range(3))
+
+    # --- callbacks ----------------------------------------------------------------------------
+
+    def passive(self, m, d) -> None:
+        """Suspension, tire and course-keeper forces at the current stage, into ``qfrc_passive``."""
+        mj = self.mj
+        t = d.time
+        R = d.xmat[self.base_body].reshape(3, 3)
+        p = d.xpos[self.base_body]
+        s, sd = d.qpos[self.qadr_s], d.qvel[self.dadr_s]
+        centre = d.xpos[self.wheel_body]
+        vel = np.empty((4, 3))
+        res = np.zeros(6)
+        for i, b in enumerate(self.wheel_body):
+            mj.mj_objectVelocity(m, d, mj.mjtObj.mjOBJ_BODY, int(b), res, 0)
+            vel[i] = res[3:]
+        ground, gx, gy = self.terrain.height_and_slope(centre[:, 0], centre[:, 1])
+        penetration = ground + self.radius - centre[:, 2]
+        rate = gx * vel[:, 0] + gy * vel[:, 1] - vel[:, 2]
+        tire = tire_force(self.params, penetration, rate)
+        susp = self.preload + self.params.suspension.stiffness * s + self.params.suspension.damping * sd
+
+        x_ref, v_ref, a_ref = self.speed(t)
+        yaw = math.atan2(-R[0, 1], R[0, 0])
+        w_world = R @ d.qvel[3:6]
+        ft, ffric, nn = self.keeper(x_ref, v_ref, a_ref, p, d.qvel[0:3], yaw, w_world[2])
+
+        force = np.zeros((4, 3))
+        force[:, 2] = tire
+        contact = tire > 0.0
+        n_contact = int(np.count_nonzero(contact))
+        if n_contact and (ft or ffric):
+            c, sn = math.cos(yaw), math.sin(yaw)
+            force[contact, 0] += (ft * c - ffric * sn) / n_contact
+            force[contact, 1] += (ft * sn + ffric * c) / n_contact
+        qfrc = self._qfrc
+        qfrc[:] = 0.0
+        zero = np.zeros(3)
+        for i, b in enumerate(self.wheel_body):
+            point = np.array([centre[i, 0], centre[i, 1], ground[i]])
+            mj.mj_applyFT(m, d, force[i], zero, point, int(b), qfrc)
+        mj.mj_applyFT(m, d, zero, np.array([0.0, 0.0, nn]), p.copy(), self.base_body, qfrc)
+        qfrc[self.dadr_s] -= susp
+        d.qfrc_passive[:] += qfrc
+        self.last = {
+            "t": t, "centre": centre.copy(), "ground": ground, "susp": susp, "tire": tire,
+            "drive": (ft, ffric, nn),
+        }
+
+    def control(self, m, d) -> None:
+        """Computed torque of the prescribed arm motion, from MuJoCo's M and bias forces."""
+        if not len(self.dadr_a):
+            return
+        mj = self.mj
+        qa, va, aa = self.arm_reference(d.time)
+        a_p = aa + self.kd * (va - d.qvel[self.dadr_a]) + self.kp * (qa - d.qpos[self.qadr_a])
+        M = self._M
+        _full_mass(mj, m, d, M)
+        f = d.qfrc_passive - d.qfrc_bias
+        a_f = np.linalg.solve(M[self._ix_ff], f[self.free] - M[self._ix_fp] @ a_p)
+        tau = M[self._ix_pf] @ a_f + M[self._ix_pp] @ a_p - f[self.dadr_a]
+        d.ctrl[self.act_a] = tau
+        self.last["tau"] = tau.copy()
+        self.last["tracking"] = qa - d.qpos[self.qadr_a]
+
+    # --- state mapping ------------------------------------------------------------------------
+
+    def qpos_qvel_from_pinocchio(self, robot, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """MuJoCo ``(qpos, qvel)`` of a Pinocchio state of the same robot (:func:`swmr.build_robot`)."""
+        m = self.model
+        qpos, qvel = np.zeros(m.nq), np.zeros(m.nv)
+        x, y, z, w = q[3:7]
+        qpos[0:3] = q[0:3]
+        qpos[3:7] = (w, x, y, z)
+        R = _rotation_wxyz(qpos[3:7])
+        qvel[0:3] = R @ v[0:3]  # world velocity of the base origin (the CM)
+        qvel[3:6] = v[3:6]  # body-frame angular velocity, as in Pinocchio
+        qpos[self.qadr_s] = q[robot.suspension_idx_q]
+        qvel[self.dadr_s] = v[robot.suspension_idx_v]
+        qpos[self.qadr_a] = q[robot.arm_idx_q]
+        qvel[self.dadr_a] = v[robot.arm_idx_v]
+        return qpos, qvel
+
+    def pinocchio_from_qpos_qvel(self, robot, qpos, qvel, qacc):
+        """Pinocchio ``(q, v, a)`` of MuJoCo's state and acceleration (inverse of the above)."""
+        nq, nv = robot.model.nq, robot.model.nv
+        q, v, nudot = np.zeros(nq), np.zeros(nv), np.zeros(nv)
+        w, x, y, z = qpos[3:7]
+        q[0:3], q[3:7] = qpos[0:3], (x, y, z, w)
+        R = _rotation_wxyz(qpos[3:7])
+        v[0:3], v[3:6] = R.T @ qvel[0:3], qvel[3:6]
+        nudot[0:3], nudot[3:6] = qacc[0:3], R @ qacc[3:6]
+        for iq, iv, qa, da in (
+            (robot.suspension_idx_q, robot.suspension_idx_v, self.qadr_s, self.dadr_s),
+            (robot.arm_idx_q, robot.arm_idx_v, self.qadr_a, self.dadr_a),
+        ):
+            q[iq], v[iv], nudot[iv] = qpos[qa], qvel[da], qacc[da]
+        return q, v, a_from_nudot(q, v, nudot)
+
+    def arm_base_wrenches(self) -> dict[str, np.ndarray]:
+        """Force and moment of the base on each arm's first link, world frame, moment about
+        the joint-1 anchor: ``{arm: [f_x, f_y, f_z, n_x, n_y, n_z]}`` in [N], [N m].
+
+        From ``cfrc_int`` (call :meth:`forward` first): MuJoCo gives ``[torque; force]``
+        about ``subtree_com`` of the tree's root body, world axes.
+        """
+        mj, m, d = self.mj, self.model, self.data
+        mj.mj_rnePostConstraint(m, d)
+        out = {}
+        for name, b in self.arm_link1.items():
+            torque, force = d.cfrc_int[b, :3], d.cfrc_int[b, 3:]
+            c = d.subtree_com[m.body_rootid[b]]
+            anchor = d.xanchor[self.arm_joint1[name]]
+            out[name] = np.concatenate([force, torque + np.cross(c - anchor, force)])
+        return out
+
+
+def _full_mass(mj, m, d, M: np.ndarray) -> None:
+    """Dense mass matrix into ``M``; ``mj_fullM`` changed signature in MuJoCo 4 (``m, d, dst``)."""
+    if hasattr(d, "qM"):
+        mj.mj_fullM(m, M, d.qM)  # MuJoCo 3.x
+    else:
+        mj.mj_fullM(m, d, M)
+
+
+def _rotation_wxyz(quat: np.ndarray) -> np.ndarray:
+    w, x, y, z = quat / np.linalg.norm(quat)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])  # fmt: skip
+
+
+class _Callbacks:
+    """Installs the robot's passive and control callbacks, restores the previous ones."""
+
+    def __init__(self, robot: MujocoRobot):
+        self.robot = robot
+
+    def __enter__(self):
+        mj = self.robot.mj
+        self.saved = (mj.get_mjcb_passive(), mj.get_mjcb_control())
+        mj.set_mjcb_passive(self.robot.passive)
+        mj.set_mjcb_control(self.robot.control)
+        return self
+
+    def __exit__(self, *exc):
+        mj = self.robot.mj
+        mj.set_mjcb_passive(self.saved[0])
+        mj.set_mjcb_control(self.saved[1])
+        return False
+
+
+# --- the simulation ---------------------------------------------------------------------------
+
+
+def simulate_mujoco(
+    scenario: Scenario | None = None,
+    *,
+    duration: float | None = None,
+    dt: float | None = None,
+    initial_state: tuple[np.ndarray, np.ndarray] | None = None,
+) -> Result:
+    """Simulate ``scenario`` with MuJoCo (model C) and return a :class:`Result`.
+
+    Starts from model A's static equilibrium (:func:`swmr.simulate.static_equilibrium`),
+    or from ``initial_state`` (Pinocchio ``(q, v)``), mapped to MuJoCo's
+    ``qpos``/``qvel``. The table has every data-contract column; ``Result.q/v/a``
+    are in Pinocchio's layout. ``info`` holds ``max_tracking_error`` [rad or m],
+    the largest arm deviation from the prescribed motion at the output samples.
+
+    Args:
+        scenario: What to simulate; default :meth:`Scenario.paper`.
+        duration: Overrides ``scenario.duration``, [s].
+        dt: Overrides ``scenario.dt`` (MuJoCo's time step), [s].
+        initial_state: Pinocchio ``(q, v)`` to start from.
+
+    Raises:
+        MujocoNotInstalled: Without the ``[mujoco]`` extra.
+    """
+    from swmr.dynamics import RobotDynamics
+    from swmr.model import build_robot
+    from swmr.simulate import check_step, static_equilibrium
+
+    scenario = _with_overrides(scenario if scenario is not None else Scenario.paper(), duration, dt)
+    check_step(scenario.robot, scenario.dt)
+    mjr = MujocoRobot(scenario)
+    mj, m, d = mjr.mj, mjr.model, mjr.data
+    robot = build_robot(scenario.robot)
+    if initial_state is None:
+        initial_state = static_equilibrium(RobotDynamics(robot, scenario), 0.0)
+    q0, v0 = initial_state
+    mj.mj_resetData(m, d)
+    d.qpos[:], d.qvel[:] = mjr.qpos_qvel_from_pinocchio(robot, np.asarray(q0), np.asarray(v0))
+    d.time = 0.0
+
+    h = scenario.dt
+    n_steps = int(round(scenario.duration / h))
+    every = int(round(scenario.output_dt / h))
+    rows, ts, qs, vs, accs = [], [], [], [], []
+    worst_tracking = 0.0
+    wall0 = time.perf_counter()
+    with _Callbacks(mjr):
+        for k in range(n_steps + 1):
+            if k % every == 0:
+                mj.mj_forward(m, d)
+                t = k * h
+                q, v, a = mjr.pinocchio_from_qpos_qvel(robot, d.qpos, d.qvel, d.qacc)
+                rows.append(_row(mjr, t, d))
+                worst_tracking = max(worst_tracking, float(np.max(np.abs(mjr.last.get("tracking", [0.0])))))
+                ts.append(t), qs.append(q), vs.append(v), accs.append(a)
+            if k == n_steps:
+                break
+            mj.mj_step(m, d)
+            if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+                raise SwmrError(f"MuJoCo simulation diverged at t = {d.time:.6g} s")
+    wall = time.perf_counter() - wall0
+    info = {
+        "status": "ok", "steps": n_steps, "dt": h, "output_dt": scenario.output_dt, "wall_time": wall,
+        "real_time_factor": n_steps * h / wall if wall > 0 else math.inf, "engine": f"mujoco {mj.__version__}",
+        "integrator": "mujoco RK4", "max_tracking_error": worst_tracking,
+    }
+    return Result(
+        t=np.array(ts), q=np.array(qs), v=np.array(vs), a=np.array(accs), df=pd.DataFrame(rows),
+        params=scenario.robot, scenario_name=scenario.name, info=info,
+    )
+
+
+def _with_overrides(scenario: Scenario, duration, dt) -> Scenario:
+    """``scenario`` with ``duration``/``dt`` replaced, as :func:`swmr.simulate.simulate` does."""
+    changes = {k: v for k, v in (("duration", duration), ("dt", dt)) if v is not None}
+    if "dt" in changes:
+        ratio = max(1, round(scenario.output_dt / changes["dt"]))
+        changes["output_dt"] = ratio * changes["dt"]
+    return scenario.replace(**changes) if changes else scenario
+
+
+def _row(mjr: MujocoRobot, t: float, d) -> dict:
+    """One data-contract row from MuJoCo's data after ``mj_forward``."""
+    R = d.xmat[mjr.base_body].reshape(3, 3)
+    rpy = euler_xyz(R)
+    p, vw = d.xpos[mjr.base_body], d.qvel[0:3]
+    last = mjr.last
+    row = {
+        "t": t, "base_x": p[0], "base_y": p[1], "base_z": p[2],
+        "base_roll": rpy[0], "base_pitch": rpy[1], "base_yaw": rpy[2],
+        "base_vx": vw[0], "base_vy": vw[1], "base_vz": vw[2],
+    }
+    for i, w in enumerate(WHEEL_NAMES):
+        row[f"wheel_z_{w}"] = last["centre"][i, 2]
+        row[f"terrain_{w}"] = last["ground"][i]
+        row[f"susp_force_{w}"] = last["susp"][i]
+        row[f"tire_force_{w}"] = last["tire"][i]
+    wrenches = mjr.arm_base_wrenches()
+    k = 0
+    tau = last.get("tau", np.zeros(0))
+    for arm in mjr.params.arms:
+        for j in range(arm.n_joints):
+            row[f"{arm.name}_q{j + 1}"] = d.qpos[mjr.qadr_a[k + j]]
+            row[f"{arm.name}_tau{j + 1}"] = tau[k + j]
+        k += arm.n_joints
+        for c, val in zip(("f1_x", "f1_y", "f1_z", "n1_x", "n1_y", "n1_z"), wrenches[arm.name]):
+            row[f"{arm.name}_{c}"] = val
+    row["drive_FT"], row["drive_Ffric"], row["drive_Nn"] = last["drive"]
+    return row
