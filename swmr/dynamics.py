@@ -26,9 +26,8 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg.lapack import dposv
 
-from swmr.forces import CourseKeeper, suspension_preload, tire_force
-from swmr.frames import base_rotation
-from swmr.maneuver import Scenario
+from swmr.forces import CourseKeeper, suspension_preload
+from swmr.maneuver import QuinticTrajectory, Scenario
 from swmr.model import Robot
 from swmr.params import WHEEL_NAMES
 
@@ -57,6 +56,16 @@ class Evaluation:
     drive: tuple[float, float, float]
 
 
+def _as_index(idx: np.ndarray):
+    """A slice equal to the index array ``idx`` when it is a unit-step run, else ``idx``."""
+    idx = np.asarray(idx)
+    if len(idx) > 1 and np.all(np.diff(idx) == idx[1] - idx[0]) and abs(int(idx[1] - idx[0])) == 1:
+        step = int(idx[1] - idx[0])
+        stop = int(idx[-1]) + step
+        return slice(int(idx[0]), None if stop < 0 else stop, step)
+    return idx
+
+
 class RobotDynamics:
     """State derivative of ``robot`` in ``scenario`` (forces, terrain, manoeuvre).
 
@@ -76,25 +85,40 @@ class RobotDynamics:
 
         self.iq_s = robot.suspension_idx_q
         self.iv_s = robot.suspension_idx_v
-        self.iq_arm = robot.arm_idx_q
+        self.iq_arm = robot.arm_idx_q  # public order: arms as in params, proximal first
         self.iv_arm = robot.arm_idx_v
         self.iv_free = np.sort(np.concatenate([np.arange(6), self.iv_s]))
+        # internally the arm joints are kept in model order, as slices where possible (speed)
+        self._arm_order = np.argsort(self.iv_arm, kind="stable")
+        self._q_arm = _as_index(self.iq_arm[self._arm_order])
+        self._v_arm = _as_index(self.iv_arm[self._arm_order])
+        self._q_s = _as_index(self.iq_s)
+        self._v_s = _as_index(self.iv_s)
         self._ix_ff = np.ix_(self.iv_free, self.iv_free)
-        self._ix_pf = np.ix_(self.iv_arm, self.iv_free)
+        self._ix_pf = np.ix_(self.iv_arm[self._arm_order], self.iv_free)
         self._zero3 = np.zeros(3)
         self.wheel_joint = [robot.wheels[w].joint.joint_id for w in WHEEL_NAMES]
         self.r_w = np.array(self.params.wheel.positions)  # (4, 3) base frame
         self.radius = self.params.wheel.radius
         self.k_s = self.params.suspension.stiffness
         self.c_s = self.params.suspension.damping
+        self.k_t = self.params.tire.stiffness
+        self.c_t = self.params.tire.damping
 
-        self._trajectories = [
-            (scenario.arm_trajectory(a.name), robot.arms[a.name].idx_q) for a in self.params.arms
-        ]
+        self._trajectories = [scenario.arm_trajectory(a.name) for a in self.params.arms]
+        if self._trajectories and all(tr.times == self._trajectories[0].times for tr in self._trajectories):
+            # one trajectory over all arm joints, columns in model order: one call per time
+            positions = np.hstack([np.array(tr.positions) for tr in self._trajectories])[:, self._arm_order]
+            self._merged = QuinticTrajectory(self._trajectories[0].times, tuple(map(tuple, positions)))
+        else:
+            self._merged = None
         self._arm_cache: dict[float, tuple] = {}
         self.fext = pin.StdVec_Force()
         for _ in range(model.njoints):
             self.fext.append(pin.Force.Zero())
+        # the StdVec holds the Force objects: writing their .linear/.angular in place is cheap
+        self._wheel_forces = [self.fext[j] for j in self.wheel_joint]
+        self._base_force = self.fext[1]
 
         q_home = robot.home_configuration()
         self.preload = suspension_preload(self.params, self._sprung_com_xy(q_home))
@@ -112,28 +136,39 @@ class RobotDynamics:
 
     # --- the prescribed arm motion ----------------------------------------------------------------
 
-    def arm_reference(self, t: float):
-        """Arm joint values, rates and accelerations at ``t`` [s], in ``arm_idx`` order."""
+    def _arm_reference_model_order(self, t: float):
         cached = self._arm_cache.get(t)
         if cached is not None:
             return cached
         if not self._trajectories:
             z = np.zeros(0)
             out = (z, z, z)
+        elif self._merged is not None:
+            out = self._merged(t)
         else:
-            parts = [traj(t) for traj, _ in self._trajectories]
-            out = tuple(np.concatenate([p[k] for p in parts]) for k in range(3))
+            parts = [traj(t) for traj in self._trajectories]
+            out = tuple(np.concatenate([p[k] for p in parts])[self._arm_order] for k in range(3))
         if len(self._arm_cache) > 8:
             self._arm_cache.clear()
         self._arm_cache[t] = out
         return out
 
+    def arm_reference(self, t: float):
+        """Arm joint values, rates and accelerations at ``t`` [s], in ``robot.arm_idx_v`` order."""
+        out = self._arm_reference_model_order(t)
+        result = []
+        for x in out:
+            y = np.empty_like(x)
+            y[self._arm_order] = x
+            result.append(y)
+        return tuple(result)
+
     def impose_arms(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
         """Overwrite the arm joints of (q, v) in place with the reference at ``t``."""
         if self.prescribed and len(self.iq_arm):
-            qa, va, _ = self.arm_reference(t)
-            q[self.iq_arm] = qa
-            v[self.iv_arm] = va
+            qa, va, _ = self._arm_reference_model_order(t)
+            q[self._q_arm] = qa
+            v[self._v_arm] = va
 
     # --- forces -----------------------------------------------------------------------------------
 
@@ -143,51 +178,52 @@ class RobotDynamics:
         Returns ``(tau, centre, ground, susp, tire, drive)`` with ``tau`` the
         generalized joint forces of the suspensions, shape ``(nv,)``.
         """
-        R = base_rotation(q)
+        R = pin.XYZQUATToSE3(q[:7]).rotation  # pin.integrate keeps the quaternion unit
         p = q[:3]
         v_lin, w = v[:3], v[3:6]
-        s, sd = q[self.iq_s], v[self.iv_s]
+        s, sd = q[self._q_s], v[self._v_s]
         r = self.r_w.copy()
         r[:, 2] += s
-        centre = p + r @ R.T
-        # wheel-centre velocity, base frame: v + w x r + sdot e_z  (w x r = r @ skew(w).T)
-        vel_b = v_lin + r @ np.array([[0.0, w[2], -w[1]], [-w[2], 0.0, w[0]], [w[1], -w[0], 0.0]])
+        # wheel-centre position and velocity, base frame then world: v + w x r + sdot e_z
+        wx, wy, wz = w
+        vel_b = r @ np.array([[0.0, wz, -wy], [-wz, 0.0, wx], [wy, -wx, 0.0]])
+        vel_b += v_lin
         vel_b[:, 2] += sd
-        vel = vel_b @ R.T
+        both = np.concatenate((r, vel_b)) @ R.T
+        centre = both[:4] + p
+        vel = both[4:]
         ground, gx, gy = self.terrain.height_and_slope(centre[:, 0], centre[:, 1])
-        penetration = ground + self.radius - centre[:, 2]
+        lever = ground - centre[:, 2]  # contact point - wheel centre, along world z
+        penetration = lever + self.radius
         rate = gx * vel[:, 0] + gy * vel[:, 1] - vel[:, 2]
-        tire = tire_force(self.params, penetration, rate)
+        # tire_force(), inlined: 0 in the air, never pulling, NaN kept
+        tire = np.maximum(self.k_t * penetration + self.c_t * rate, 0.0) * (penetration > 0.0)
         susp = self.preload + self.k_s * s + self.c_s * sd
 
         # course keeper, on the base CM in the world frame
         x_ref, v_ref, a_ref = self.speed(t)
         yaw = math.atan2(-R[0, 1], R[0, 0])
-        yaw_rate = R[2] @ w
-        ft, ffric, nn = self.keeper(x_ref, v_ref, a_ref, p, R @ v_lin, yaw, yaw_rate)
+        ft, ffric, nn = self.keeper(x_ref, v_ref, a_ref, p, R @ v_lin, yaw, R[2] @ w)
 
-        # world forces on the wheels at their contact points
-        force = np.zeros((4, 3))
-        force[:, 2] = tire
+        # world forces on the wheels at their contact points, and their moments about the centres
+        wrench = np.zeros((8, 3))  # rows 0-3 forces, rows 4-7 moments, world frame
+        wrench[:4, 2] = tire
         contact = tire > 0.0
         n_contact = int(np.count_nonzero(contact))
         if n_contact and (ft or ffric):
             c, sn = math.cos(yaw), math.sin(yaw)
-            force[contact, 0] += (ft * c - ffric * sn) / n_contact
-            force[contact, 1] += (ft * sn + ffric * c) / n_contact
-        # moment about the wheel centre of a force at (centre + lever e_z), lever = ground - centre_z
-        lever = ground - centre[:, 2]
-        moment = np.zeros((4, 3))
-        moment[:, 0] = -lever * force[:, 1]
-        moment[:, 1] = lever * force[:, 0]
-        f_local = force @ R  # rows R^T F: the wheel joint frame is parallel to the base frame
-        m_local = moment @ R
-        fext = self.fext
-        for i, jid in enumerate(self.wheel_joint):
-            fext[jid] = pin.Force(f_local[i], m_local[i])
-        fext[1] = pin.Force(self._zero3, nn * R[2])  # R^T (0, 0, Nn) = Nn * (row 2 of R)
+            share = contact / n_contact
+            wrench[:4, 0] = (ft * c - ffric * sn) * share
+            wrench[:4, 1] = (ft * sn + ffric * c) * share
+            wrench[4:, 0] = -lever * wrench[:4, 1]
+            wrench[4:, 1] = lever * wrench[:4, 0]
+        local = wrench @ R  # rows R^T w: each wheel joint frame is parallel to the base frame
+        for i, force in enumerate(self._wheel_forces):
+            force.linear = local[i]
+            force.angular = local[4 + i]
+        self._base_force.angular = nn * R[2]  # R^T (0, 0, Nn)
         tau = np.zeros(self.model.nv)
-        tau[self.iv_s] = -susp
+        tau[self._v_s] = -susp
         return tau, centre, ground, susp, tire, (ft, ffric, nn)
 
     # --- the derivative ---------------------------------------------------------------------------
@@ -195,35 +231,37 @@ class RobotDynamics:
     def acceleration(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Pinocchio acceleration ``a = dv/dt`` at time ``t`` [s], shape ``(nv,)``."""
         tau = self._forces(t, q, v)[0]
-        qa, va, aa = self.arm_reference(t)
+        qa, va, aa = self._arm_reference_model_order(t)
         if self.prescribed or not len(self.iv_arm):
             return self._hybrid(q, v, tau, aa)[0]
-        tau[self.iv_arm] = self._computed_torque(q, v, tau, qa, va, aa)
+        tau[self._v_arm] = self._computed_torque(q, v, tau, qa, va, aa)
         return pin.aba(self.model, self.data, q, v, tau, self.fext)
 
     def evaluate(self, t: float, q: np.ndarray, v: np.ndarray) -> Evaluation:
         """Forces, accelerations and arm torques at time ``t`` [s], state (q, v)."""
         tau, centre, ground, susp, tire, drive = self._forces(t, q, v)
-        qa, va, aa = self.arm_reference(t)
+        qa, va, aa = self._arm_reference_model_order(t)
         if self.prescribed or not len(self.iv_arm):
             a, tau_arm = self._hybrid(q, v, tau, aa, torques=True)
         else:
             tau_arm = self._computed_torque(q, v, tau, qa, va, aa)
-            tau[self.iv_arm] = tau_arm
+            tau[self._v_arm] = tau_arm
             a = pin.aba(self.model, self.data, q, v, tau, self.fext)
-        return Evaluation(a, tau_arm, centre, ground, susp, tire, drive)
+        public = np.empty_like(tau_arm)
+        public[self._arm_order] = tau_arm
+        return Evaluation(a, public, centre, ground, susp, tire, drive)
 
     def _computed_torque(self, q, v, tau, qa, va, aa):
-        """Arm torques of a computed-torque law tracking the reference (torque-driven arms)."""
+        """Arm torques (model order) of a computed-torque law tracking the reference."""
         kp, kd = 400.0, 40.0  # [1/s^2], [1/s]: a critically damped 20 rad/s loop
-        a_des = aa + kd * (va - v[self.iv_arm]) + kp * (qa - q[self.iq_arm])
+        a_des = aa + kd * (va - v[self._v_arm]) + kp * (qa - q[self._q_arm])
         return self._hybrid(q, v, tau, a_des, torques=True)[1]
 
     def _hybrid(self, q, v, tau, a_arm, torques=False):
-        """Free accelerations (and arm torques) for given arm accelerations ``a_arm``."""
+        """Free accelerations (and arm torques, model order) for arm accelerations ``a_arm``."""
         model, data = self.model, self.data
         a = np.zeros(model.nv)
-        a[self.iv_arm] = a_arm
+        a[self._v_arm] = a_arm
         b = pin.rnea(model, data, q, v, a, self.fext)
         M = pin.crba(model, data, q)  # the binding returns the full symmetric matrix
         f = self.iv_free
@@ -233,7 +271,7 @@ class RobotDynamics:
         a[f] = a_f
         if not torques:
             return a, None
-        return a, b[self.iv_arm] + M[self._ix_pf] @ a_f
+        return a, b[self._v_arm] + M[self._ix_pf] @ a_f
 
     # --- joint wrenches ---------------------------------------------------------------------------
 

@@ -49,7 +49,8 @@ def tire_force(params: RobotParams, penetration, rate) -> np.ndarray:
     """
     pen = np.asarray(penetration)
     force = params.tire.stiffness * pen + params.tire.damping * np.asarray(rate)
-    return np.where(pen > 0.0, np.maximum(force, 0.0), 0.0)
+    # zero in the air; a NaN stays NaN (NaN * False is NaN), so the integrator sees it and stops
+    return np.maximum(force, 0.0) * (pen > 0.0)
 
 
 def corner_loads(wheel_xy: np.ndarray, weight: float, com_xy: np.ndarray) -> np.ndarray:

@@ -170,58 +170,74 @@ def static_equilibrium(dyn: RobotDynamics, t: float = 0.0, *, tol: float = 1e-11
 
 
 class _Recorder:
-    """Collects output samples as rows of the data-contract table."""
+    """Collects output samples; builds the data-contract table at the end (vectorized)."""
 
     def __init__(self, dyn: RobotDynamics):
         self.dyn = dyn
-        self.t: list[float] = []
-        self.q: list[np.ndarray] = []
-        self.v: list[np.ndarray] = []
-        self.a: list[np.ndarray] = []
-        self.rows: list[dict] = []
-        self.arm_cols = [
-            (a.name, a.n_joints, self.dyn.robot.arms[a.name]) for a in dyn.params.arms
-        ]
+        self.samples: list[np.ndarray] = []
+        self.arms = [(a.name, a.n_joints) for a in dyn.params.arms]
 
     def record(self, t: float, q: np.ndarray, v: np.ndarray, ev: Evaluation) -> None:
-        dyn = self.dyn
-        R = base_rotation(q)
-        rpy = euler_xyz(R)
-        vw = R @ v[:3]
-        row = {
-            "t": t, "base_x": q[0], "base_y": q[1], "base_z": q[2],
-            "base_roll": rpy[0], "base_pitch": rpy[1], "base_yaw": rpy[2],
-            "base_vx": vw[0], "base_vy": vw[1], "base_vz": vw[2],
-        }
-        for i, w in enumerate(WHEEL_NAMES):
-            row[f"wheel_z_{w}"] = ev.wheel_centre[i, 2]
-            row[f"terrain_{w}"] = ev.ground[i]
-            row[f"susp_force_{w}"] = ev.suspension[i]
-            row[f"tire_force_{w}"] = ev.tire[i]
-        wrenches = dyn.arm_base_wrenches(q, v, ev.a)
-        k = 0
-        for name, n, ref in self.arm_cols:
-            for j in range(n):
-                row[f"{name}_q{j + 1}"] = q[ref.joints[j].idx_q]
-                row[f"{name}_tau{j + 1}"] = ev.tau_arm[k + j]
-            k += n
-            wr = wrenches[name]
-            for c, val in zip(("f1_x", "f1_y", "f1_z", "n1_x", "n1_y", "n1_z"), wr):
-                row[f"{name}_{c}"] = val
-        row["drive_FT"], row["drive_Ffric"], row["drive_Nn"] = ev.drive
-        self.rows.append(row)
-        self.t.append(t)
-        self.q.append(q.copy())
-        self.v.append(v.copy())
-        self.a.append(ev.a.copy())
+        """Keep the sample at time ``t`` [s], state (q, v), with its evaluation ``ev``."""
+        wrenches = self.dyn.arm_base_wrenches(q, v, ev.a)
+        self.samples.append(np.concatenate((
+            [t], q, v, ev.a, ev.wheel_centre[:, 2], ev.ground, ev.suspension, ev.tire, ev.tau_arm,
+            *(wrenches[name] for name, _ in self.arms), ev.drive,
+        )))
 
     def result(self, scenario: Scenario, info: dict) -> Result:
-        nq, nv = self.dyn.model.nq, self.dyn.model.nv
-        stack = lambda xs, n: np.array(xs).reshape(-1, n)  # noqa: E731
+        model = self.dyn.model
+        nq, nv, n_tau = model.nq, model.nv, sum(n for _, n in self.arms)
+        width = 1 + nq + 2 * nv + 16 + n_tau + 6 * len(self.arms) + 3
+        data = np.array(self.samples).reshape(-1, width)
+        cut = np.cumsum([1, nq, nv, nv, 4, 4, 4, 4, n_tau, 6 * len(self.arms)])
+        t, q, v, a, wheel_z, ground, susp, tire, tau, wrench, drive = np.split(data, cut, axis=1)
         return Result(
-            t=np.array(self.t), q=stack(self.q, nq), v=stack(self.v, nv), a=stack(self.a, nv),
-            df=pd.DataFrame(self.rows), params=self.dyn.params, scenario_name=scenario.name, info=info,
+            t=t[:, 0], q=q, v=v, a=a,
+            df=contract_table(self.dyn.robot, t[:, 0], q, v, wheel_z, ground, susp, tire, tau, wrench, drive),
+            params=self.dyn.params, scenario_name=scenario.name, info=info,
         )
+
+
+def contract_table(robot, t, q, v, wheel_z, ground, susp, tire, tau, wrench, drive) -> pd.DataFrame:
+    """The data-contract table from per-sample arrays (one row per sample).
+
+    Args:
+        robot: The :class:`swmr.model.Robot` simulated.
+        t: Times ``(n,)`` [s]; q ``(n, nq)``, v ``(n, nv)`` Pinocchio's state.
+        wheel_z, ground, susp, tire: ``(n, 4)`` per wheel FR, FL, BR, BL: wheel-centre
+            height [m], ground height [m], suspension force on the base [N], tire force [N].
+        tau: ``(n, sum P)`` arm joint torques, arms in params order, proximal first.
+        wrench: ``(n, 6 n_arms)`` per arm ``[f1 (3), n1 (3)]``, world frame, at joint 1.
+        drive: ``(n, 3)`` FT, Ffric [N], Nn [N m].
+    """
+    quat = q[:, 3:7]
+    R = np.array([base_rotation(np.concatenate(([0, 0, 0], qq))) for qq in quat]).reshape(-1, 3, 3)
+    rpy = euler_xyz(R)
+    v_world = np.einsum("nij,nj->ni", R, v[:, :3])
+    cols = {"t": t}
+    for k, c in enumerate("xyz"):
+        cols[f"base_{c}"] = q[:, k]
+    for k, c in enumerate(("roll", "pitch", "yaw")):
+        cols[f"base_{c}"] = rpy[:, k]
+    for k, c in enumerate(("vx", "vy", "vz")):
+        cols[f"base_{c}"] = v_world[:, k]
+    for i, w in enumerate(WHEEL_NAMES):
+        cols[f"wheel_z_{w}"] = wheel_z[:, i]
+        cols[f"terrain_{w}"] = ground[:, i]
+        cols[f"susp_force_{w}"] = susp[:, i]
+        cols[f"tire_force_{w}"] = tire[:, i]
+    k = 0
+    for a_i, arm in enumerate(robot.params.arms):
+        ref = robot.arms[arm.name]
+        for j in range(arm.n_joints):
+            cols[f"{arm.name}_q{j + 1}"] = q[:, ref.joints[j].idx_q]
+            cols[f"{arm.name}_tau{j + 1}"] = tau[:, k + j]
+        k += arm.n_joints
+        for c_i, c in enumerate(("f1_x", "f1_y", "f1_z", "n1_x", "n1_y", "n1_z")):
+            cols[f"{arm.name}_{c}"] = wrench[:, 6 * a_i + c_i]
+    cols["drive_FT"], cols["drive_Ffric"], cols["drive_Nn"] = drive[:, 0], drive[:, 1], drive[:, 2]
+    return pd.DataFrame(cols)
 
 
 def _first_bad(dyn: RobotDynamics, q: np.ndarray, v: np.ndarray) -> str | None:
@@ -309,7 +325,7 @@ def simulate(
                 partial = rec.result(scenario, info(k, "diverged"))
                 raise SimulationDiverged(
                     f"simulation diverged at t = {t + h:.6g} s: {bad}; the last good state is at "
-                    f"t = {t:.6g} s (base z = {q[2]:.6g} m); {len(rec.t)} samples kept",
+                    f"t = {t:.6g} s (base z = {q[2]:.6g} m); {len(partial)} samples kept",
                     time=t + h, channel=bad, last_good_q=q, last_good_v=v, partial=partial,
                 )
             q, v = q_new, v_new
