@@ -361,6 +361,55 @@ def _arrow_pose(origin: np.ndarray, vector: np.ndarray) -> tuple[np.ndarray, flo
     return T, length
 
 
+def heightmap_from_result(result, robot: Robot | None = None, *, margin: float = 20.0):
+    """The ground a saved result drove over, rebuilt from its ``terrain_<W>`` columns.
+
+    A result does not store its terrain; its table holds the ground height under
+    each wheel centre at every sample. This puts each sample at the wheel
+    centre's world x (forward kinematics of ``result.q``) and builds a
+    :class:`~swmr.terrain.Heightmap`: along each track (the wheels of one side
+    share a y), the recorded heights sorted by x, linearly interpolated; across
+    each track constant over +-1 m (less if the tracks are closer); between the
+    tracks linear; before the first and after the last sample constant over
+    ``margin`` [m]. Exact under the wheel centres, an approximation elsewhere.
+
+    Args:
+        result: A :class:`~swmr.result.Result` with the ``terrain_<W>`` columns.
+        robot: Its robot (built from ``result.params`` when None).
+        margin: Flat extension before and after the recorded x range, [m].
+    """
+    from swmr.terrain import Heightmap
+
+    robot = robot if robot is not None else build_robot(result.params)
+    model, data = robot.model, robot.model.createData()
+    xy = {w: np.empty((len(result.t), 2)) for w in robot.wheels}
+    for i, q in enumerate(result.q):
+        pin.framesForwardKinematics(model, data, q)
+        for w, ref in robot.wheels.items():
+            xy[w][i] = data.oMf[ref.frame_id].translation[:2]
+    tracks: dict[float, list[str]] = {}
+    for w in robot.wheels:
+        if f"terrain_{w}" not in result.df:
+            raise ParameterError("result.df", f"terrain_{w}", "is missing: cannot rebuild the terrain")
+        y = round(float(robot.params.wheel.position(w)[1]), 6)
+        tracks.setdefault(y, []).append(w)
+    x_all = np.concatenate([xy[w][:, 0] for w in robot.wheels])
+    grid_x = np.unique(np.concatenate([x_all, [x_all.min() - margin, x_all.max() + margin]]))
+    profiles = []
+    for y, wheels in sorted(tracks.items()):
+        x = np.concatenate([xy[w][:, 0] for w in wheels])
+        z = np.concatenate([result.df[f"terrain_{w}"].to_numpy(float) for w in wheels])
+        order = np.argsort(x, kind="stable")
+        profiles.append((y, np.interp(grid_x, x[order], z[order])))
+    ys = [y for y, _ in profiles]
+    half = 1.0 if len(ys) < 2 else min(1.0, 0.45 * float(np.min(np.diff(ys))))
+    grid_y, columns = [], []
+    for y, z in profiles:
+        grid_y += [y - half, y + half]
+        columns += [z, z]
+    return Heightmap(grid_x, np.array(grid_y), np.stack(columns, axis=1), source="recorded terrain_<W> columns")
+
+
 # --- the viewer ------------------------------------------------------------------------------------------
 
 
@@ -552,6 +601,17 @@ class Viewer:
         stride = max(1, int(round(1.0 / (FRAME_RATE * dt))))
         idx = np.arange(0, len(result.t), stride)
         return idx, stride * dt
+
+    def wait_for_browser(self) -> None:
+        """Block until a browser has opened :attr:`url` (``SERVER`` mode)."""
+        if self.server is None:
+            raise ViewerError("wait_for_browser() needs ViewerMode.SERVER")
+        self.vis.wait()
+
+    def load(self, result) -> None:
+        """Draw the terrain over the x range of ``result`` and set up its force arrows."""
+        self._check_result(result)
+        self._prepare(result)
 
     def _prepare(self, result) -> None:
         x = result.q[:, 0]
