@@ -320,7 +320,9 @@ def simulate(
             if k == n_steps:
                 break
             q_new, v_new = integ.step(t, q, v, h, ev.a)
-            bad = _first_bad(dyn, q_new, v_new)
+            # one cheap test per step (NaN fails the comparison); the names only when it fails
+            ok = np.abs(v_new).max() < RUNAWAY_SPEED and math.isfinite(q_new.sum())
+            bad = None if ok else _first_bad(dyn, q_new, v_new)
             if bad is not None:
                 partial = rec.result(scenario, info(k, "diverged"))
                 raise SimulationDiverged(

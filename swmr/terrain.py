@@ -190,21 +190,23 @@ class PaperTerrain(_Surface):
     def height_and_slope(self, x, y):
         n = len(x)
         h, hx, hy = np.empty(n), np.empty(n), np.empty(n)
+        right, left, blend = self.right.scalar, self.left.scalar, self.blend
         for i in range(n):
-            xi, yi = float(x[i]), float(y[i])
-            hr, sr = self.right.scalar(xi)
-            hl, sl = self.left.scalar(xi)
-            u = yi / self.blend + 0.5
+            xi = float(x[i])
+            u = float(y[i]) / blend + 0.5
             if u <= 0.0:
-                h[i], hx[i], hy[i] = hr, sr, 0.0
+                h[i], hx[i] = right(xi)
+                hy[i] = 0.0
             elif u >= 1.0:
-                h[i], hx[i], hy[i] = hl, sl, 0.0
+                h[i], hx[i] = left(xi)
+                hy[i] = 0.0
             else:
+                hr, sr = right(xi)
+                hl, sl = left(xi)
                 w = u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
-                dw = 30.0 * u * u * (1.0 - u) ** 2 / self.blend
                 h[i] = (1.0 - w) * hr + w * hl
                 hx[i] = (1.0 - w) * sr + w * sl
-                hy[i] = dw * (hl - hr)
+                hy[i] = 30.0 * u * u * (1.0 - u) ** 2 / blend * (hl - hr)
         return h, hx, hy
 
 
