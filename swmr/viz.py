@@ -3,7 +3,9 @@
 :class:`Viewer` puts the robot (its URDF visuals, loaded by Pinocchio's
 ``MeshcatVisualizer``), the terrain (a mesh strip under each wheel track,
 sampled from the :class:`~swmr.terrain.Terrain`) and optional force arrows in
-a meshcat scene, with the camera following the base. It has two modes
+a meshcat scene, with the camera following the base (meshcat's orbit camera
+always looks at the world origin, so the scene group ``/meshcat`` is shifted
+by minus the base's horizontal position instead). It has two modes
 (:class:`ViewerMode`):
 
 - ``OFFLINE`` (default): no server, no sockets, no browser. Commands are kept
@@ -61,7 +63,7 @@ ARM_RGBA = (0.20, 0.40, 0.80, 1.0)  # the URDF's "arm" material
 TIRE_ARROW_RGB = (0.10, 0.70, 0.20)
 ARM_ARROW_RGB = (0.85, 0.10, 0.45)
 _GROUND_RGB = ((0.78, 0.76, 0.68), (0.62, 0.60, 0.53))  # stripes 1 m apart in x, to see the motion
-CAMERA_OFFSET = (-14.0, -18.0, 8.0)  # [m] camera position from the base CM, world frame
+CAMERA_OFFSET = (-10.0, -13.0, 6.0)  # [m] camera position from the base CM, world frame
 FRAME_RATE = 30.0  # [1/s] at most this many animation frames per simulated second
 
 
@@ -565,7 +567,9 @@ class Viewer:
             self._viz.display(q)
         finally:
             self._viz.viewer = self.vis
-        target["/Cameras/default"].set_transform(_translation(q[:3]))
+        # meshcat's orbit camera always looks at the world origin: to follow the base, shift the
+        # whole scene (the group /meshcat, robot + terrain + arrows) by minus its horizontal position
+        target.set_transform(_translation((-q[0], -q[1], 0.0)))
         for name, (p, vec) in (arrows or {}).items():
             T, length = _arrow_pose(p, vec)
             shown = length > 1e-3
