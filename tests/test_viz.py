@@ -1,0 +1,214 @@
+"""The meshcat viewer: scene, animation and HTML export without a window; the localhost server; swmr view."""
+
+from __future__ import annotations
+
+import base64
+import dataclasses
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import umsgpack
+from click.testing import CliRunner
+
+import swmr
+from swmr.maneuver import Scenario, SpeedProfile
+from swmr.simulate import simulate
+from swmr.terrain import PaperTerrain
+from swmr.viz import ForceScales, Viewer, ViewerError, ViewerMode, heightmap_from_result, terrain_strip
+
+DURATION = 1.0  # [s] short runs: the viewer's behaviour does not depend on the length
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    """The paper's manoeuvre started at x = 8 m, so that 1 s reaches the quintic rise (x > 12 m)."""
+    sc = Scenario.paper()
+    return sc.replace(maneuver=dataclasses.replace(sc.maneuver, speed=SpeedProfile.constant(8.0, 8.0)))
+
+
+@pytest.fixture(scope="module")
+def result(scenario, paper_robot):
+    return simulate(scenario, duration=DURATION, robot=paper_robot)
+
+
+def _commands(page: str) -> list[dict]:
+    """The meshcat commands replayed by a page written by swmr.viz, in order."""
+    return [umsgpack.unpackb(base64.b64decode(b)) for b in re.findall(r'swmrCommand\("([A-Za-z0-9+/=]*)"\);', page)]
+
+
+def _track(anim_cmd: dict, path: str, prop: str) -> np.ndarray:
+    for a in anim_cmd["animations"]:
+        if a["path"] == path:
+            for tr in a["clip"]["tracks"]:
+                if tr["name"] == "." + prop:
+                    return np.array([k["value"] for k in tr["keys"]])
+    raise KeyError(f"no track {prop} at {path}")
+
+
+def test_scene_holds_every_visual_and_both_tracks(paper_robot, scenario):
+    """show(q) puts every URDF visual of the robot and one ground strip per wheel track in the scene."""
+    viewer = Viewer(paper_robot, scenario.terrain)
+    viewer.show(paper_robot.home_configuration((0.0, 0.0, 1.0)))
+    objects = {c["path"] for c in _commands(viewer.html()) if c["type"] == "set_object"}
+    names = {f"/meshcat/robot/visuals/{g}" for g in
+             ("base_0", "wheel_FR_0", "wheel_FL_0", "wheel_BR_0", "wheel_BL_0",
+              "armR_link1_0", "armR_link2_0", "armR_link3_0", "armL_link1_0", "armL_link2_0", "armL_link3_0")}
+    assert names <= objects
+    assert {"/meshcat/terrain/track0", "/meshcat/terrain/track1"} <= objects
+
+
+def test_show_rejects_a_wrong_configuration(paper_robot):
+    """A q of the wrong size is an error naming the expected shape, not a silent mis-drawing."""
+    viewer = Viewer(paper_robot)
+    with pytest.raises(ValueError, match=rf"\({paper_robot.model.nq},\)"):
+        viewer.show(np.zeros(3))
+
+
+def test_terrain_strip_samples_the_terrain():
+    """The mesh vertices lie on the terrain (quintic rise of the paper's right track) and faces index them."""
+    terrain = PaperTerrain()
+    v, f, c = terrain_strip(terrain, (10.0, 22.0), (-2.3, -1.1), dx=0.1, ny=5)
+    np.testing.assert_allclose(v[:, 2], terrain.height(v[:, 0], v[:, 1]), atol=1e-6)  # float32 in meshcat: here float64
+    assert v[:, 2].max() > 0.2  # the rise (0.24 m) is in the range
+    assert f.min() == 0 and f.max() == len(v) - 1 and f.shape[1] == 3
+    assert c.shape == v.shape and len(np.unique(c, axis=0)) == 2  # the two stripe shades
+
+
+def test_export_html_is_self_contained_with_the_animation_last(paper_robot, scenario, result, tmp_path):
+    """The page loads nothing from elsewhere and replays the animation after the objects it animates."""
+    path = Viewer(paper_robot, scenario.terrain).export_html(result, tmp_path / "run.html")
+    page = path.read_text()
+    assert re.search(r"<script[^>]+src=", page) is None and re.search(r"<link[^>]+href=", page) is None
+    assert "MeshCat.Viewer" in page and 0.8e6 < len(page) < 5e6
+    cmds = _commands(page)
+    assert cmds[-1]["type"] == "set_animation" and all(c["type"] != "set_animation" for c in cmds[:-1])
+    assert "1 m = 50 kN" in page  # the legend of the arrow scales
+
+
+def test_animation_is_the_result(paper_robot, scenario, result, tmp_path):
+    """The base visual's keyframes are the base poses of the result, and the scene shift keeps the
+    base at the camera's target (the origin): a wrong sample, frame or stride fails this."""
+    page = Viewer(paper_robot, scenario.terrain).export_html(result, tmp_path / "run.html").read_text()
+    anim = _commands(page)[-1]
+    pos = _track(anim, "/meshcat/robot/visuals/base_0", "position")
+    fps = next(a["clip"]["fps"] for a in anim["animations"])
+    stride = int(round(1.0 / (fps * np.median(np.diff(result.t)))))
+    q = result.q[::stride]
+    assert len(pos) == len(q) and 25 <= fps <= 35
+    np.testing.assert_allclose(pos, q[:, :3], atol=1e-9)  # the base visual sits at the base CM
+    quat = _track(anim, "/meshcat/robot/visuals/base_0", "quaternion")  # three.js order x, y, z, w
+    np.testing.assert_allclose(np.abs(np.sum(quat * q[:, 3:7], axis=1)), 1.0, atol=1e-9)
+    shift = _track(anim, "/meshcat", "position")
+    np.testing.assert_allclose(shift[:, :2], -q[:, :2], atol=1e-9)
+
+
+def test_force_arrows_are_scaled(paper_robot, scenario, result, tmp_path):
+    """Tire arrows are tire_force / scale long, start at the ground under the wheel; arm arrows
+    are |f1| / scale long."""
+    page = Viewer(paper_robot, scenario.terrain).export_html(result, tmp_path / "run.html").read_text()
+    anim = _commands(page)[-1]
+    scales = ForceScales.for_result(result, paper_robot)
+    stride = int(round(len(result.t) / len(_track(anim, "/meshcat/forces/tire_FR/shaft", "scale"))))
+    df = result.df.iloc[::stride]
+    length = _track(anim, "/meshcat/forces/tire_FR/shaft", "scale")[:, 1]
+    np.testing.assert_allclose(length, df["tire_force_FR"] / scales.tire, rtol=1e-9)
+    origin = _track(anim, "/meshcat/forces/tire_FR/shaft", "position")
+    np.testing.assert_allclose(origin[:, 2], df["terrain_FR"], atol=1e-9)
+    f1 = np.linalg.norm(df[["armL_f1_x", "armL_f1_y", "armL_f1_z"]].to_numpy(), axis=1)
+    np.testing.assert_allclose(_track(anim, "/meshcat/forces/armL_f1/shaft", "scale")[:, 1], f1 / scales.arm, rtol=1e-9)
+    assert scales.tire == 50e3  # 27.4 t x 9.81 / 4 / 1.5 m = 45 kN/m, rounded up to 50
+
+
+def test_without_forces_there_are_no_arrows(paper_robot, scenario, result, tmp_path):
+    """forces=False draws no arrow and no legend."""
+    page = Viewer(paper_robot, scenario.terrain, forces=False).export_html(result, tmp_path / "a.html").read_text()
+    assert all("/forces/" not in c.get("path", "") for c in _commands(page))
+    assert 'id="swmr-legend"' not in page
+
+
+def test_heightmap_from_result_is_exact_under_the_wheels(paper_robot, scenario, result):
+    """The terrain rebuilt from terrain_<W> gives back the recorded heights at the wheel centres,
+    and the true terrain within the interpolation error between samples (8 cm apart)."""
+    import pinocchio as pin
+
+    hm = heightmap_from_result(result, paper_robot)
+    data = paper_robot.model.createData()
+    for i in range(0, len(result.t), 7):
+        pin.framesForwardKinematics(paper_robot.model, data, result.q[i])
+        for w, ref in paper_robot.wheels.items():
+            x, y = data.oMf[ref.frame_id].translation[:2]
+            y_track = paper_robot.params.wheel.position(w)[1]
+            np.testing.assert_allclose(hm.height(x, y_track), result.df[f"terrain_{w}"].iloc[i], atol=1e-9)
+            np.testing.assert_allclose(hm.height(x, y_track), scenario.terrain.height(x, y), atol=2e-3)
+    assert float(result.df["terrain_FR"].max()) > 0.01  # the run does reach the rise
+
+
+def test_server_listens_on_loopback_only(paper_robot, scenario, result):
+    """SERVER mode: the meshcat server's web and ZeroMQ sockets listen on 127.0.0.1 and nowhere
+    else (read from /proc/net/tcp*); show and play run without any browser; close ends the server."""
+    with Viewer(paper_robot, scenario.terrain, mode=ViewerMode.SERVER) as viewer:
+        assert viewer.url.startswith("http://127.0.0.1:")
+        ports = {int(viewer.url.split(":")[2].split("/")[0]), int(viewer.server.zmq_url.rsplit(":", 1)[1])}
+        listening = _listening_sockets()
+        for port in ports:
+            assert listening.get(port) == {"127.0.0.1"}, (port, listening.get(port))
+        viewer.show(result.q[0])
+        viewer.play(result, speed=50.0)
+        with pytest.raises(ViewerError):
+            viewer.html()
+        server = viewer.server
+    assert not server.running
+
+
+def _listening_sockets() -> dict[int, set[str]]:
+    """Port -> local addresses of the sockets in state LISTEN (IPv4 and IPv6)."""
+    out: dict[int, set[str]] = {}
+    for name, v6 in (("/proc/net/tcp", False), ("/proc/net/tcp6", True)):
+        if not Path(name).exists():
+            continue
+        for line in Path(name).read_text().splitlines()[1:]:
+            fields = line.split()
+            if fields[3] != "0A":  # LISTEN
+                continue
+            addr, port = fields[1].split(":")
+            if v6:
+                host = f"ipv6:{addr}"  # any IPv6 listener on the port is a failure of the check
+            else:
+                host = ".".join(str(int(addr[i:i + 2], 16)) for i in (6, 4, 2, 0))
+            out.setdefault(int(port, 16), set()).add(host)
+    return out
+
+
+def test_swmr_view_writes_the_page(result, tmp_path):
+    """`swmr view DIR --html OUT` writes the page; a custom scenario's terrain is rebuilt from the result."""
+    from swmr.cli import main
+
+    d = result.save(tmp_path / "paper")
+    out = CliRunner().invoke(main, ["view", str(d), "--html", str(tmp_path / "p.html")])
+    assert out.exit_code == 0, out.output
+    assert "paper's terrain" in out.output and (tmp_path / "p.html").stat().st_size > 0.8e6
+    result.scenario_name = "custom"
+    d2 = result.save(tmp_path / "custom")
+    result.scenario_name = "paper"
+    out = CliRunner().invoke(main, ["view", str(d2), "--html", str(tmp_path / "c.html")])
+    assert out.exit_code == 0, out.output
+    assert "rebuilt from the recorded terrain_<W> columns" in out.output
+
+
+def test_swmr_view_plays_on_localhost(result, tmp_path):
+    """`swmr view DIR --no-wait --once` serves on 127.0.0.1, prints the URL, plays and exits."""
+    from swmr.cli import main
+
+    d = result.save(tmp_path / "paper")
+    out = CliRunner().invoke(main, ["view", str(d), "--no-wait", "--once", "--speed", "50"])
+    assert out.exit_code == 0, out.output
+    assert re.search(r"http://127\.0\.0\.1:\d+/static/", out.output)
+
+
+def test_swmr_view_reports_a_missing_result(tmp_path):
+    from swmr.cli import main
+
+    out = CliRunner().invoke(main, ["view", str(tmp_path)])
+    assert out.exit_code != 0 and "cannot read the result" in out.output
