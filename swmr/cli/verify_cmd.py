@@ -70,3 +70,41 @@ def wrench_cmd(n_states: int, seed: int, result_dir: Path | None, tolerance: flo
         table.to_csv(csv_path, index=False, float_format="%.17g")
     if not _report(table, tol):
         sys.exit(1)
+
+
+@verify_group.command("sim")
+@click.argument("scenario_file", required=False, type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Output directory (default: verification/<scenario name>).")
+@click.option("--duration", type=click.FloatRange(min=0.0, min_open=True), default=None,
+              help="Simulated time [s] (default: the scenario's).")
+def sim_cmd(scenario_file: Path | None, out_dir: Path | None, duration: float | None):
+    """The whole simulation three ways: A (Pinocchio), B (the paper's analytical model), C (MuJoCo).
+
+    Runs SCENARIO_FILE (default: the paper's manoeuvre), writes overlay figures,
+    comparison.csv and report.md, and exits with status 1 if A and C differ by more
+    than 1% normalized RMS on base z, roll, pitch and the suspension forces, or 2% on
+    the interaction wrenches.
+    """
+    from swmr.maneuver import Scenario
+    from swmr.verify.compare import check_tolerances, run_verification
+
+    if scenario_file is not None:
+        from swmr.scenario_file import load_scenario
+
+        scenario = load_scenario(scenario_file)
+    else:
+        scenario = Scenario.paper()
+    out_dir = out_dir if out_dir is not None else Path("verification") / scenario.name
+    click.echo(f"{scenario.name}: running A, B and C for {duration or scenario.duration:g} s ...", err=True)
+    table, passed = run_verification(scenario, out_dir, duration=duration)
+    groups = table.groupby(["model", "group"], sort=False)["nrms_diff"].max().unstack(0)
+    click.echo("largest normalized RMS difference to A, per group of channels:")
+    click.echo(groups.to_string(float_format="{:.3e}".format))
+    _, bad = check_tolerances(table, model="C")
+    for _, row in bad.iterrows():
+        click.echo(f"A vs C: {row['channel']} nRMS {row['nrms_diff']:.3e} > {row['tolerance']:.0e}")
+    click.echo(f"report: {out_dir / 'report.md'}")
+    click.echo("OK: A and C agree" if passed else "FAILED: A and C disagree beyond the tolerance")
+    if not passed:
+        sys.exit(1)

@@ -1,0 +1,294 @@
+"""Compare whole simulations: model A (Pinocchio), B (the paper's analytical model), C (MuJoCo).
+
+:func:`compare_results` aligns two or three :class:`~swmr.result.Result` on the
+reference's sample times (linear interpolation of the others, inside the common
+time span) and reports per channel the largest absolute difference and the
+normalized RMS difference::
+
+    nrms = RMS(x_other - x_ref) / RMS(x_ref - mean(x_ref))
+
+i.e. the difference measured against how much the signal moves (a constant
+offset of a force that hardly varies counts fully). :func:`run_verification`
+runs A, B and C on a scenario, writes overlay figures in the style of the
+paper's Figs. 8 and 9 and ``report.md``, and checks A against C with
+:data:`TOLERANCES`.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import logging
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+import pandas as pd
+
+from swmr.params import WHEEL_NAMES
+
+log = logging.getLogger(__name__)
+
+TOLERANCES: dict[str, float] = {
+    "base_z": 0.01,
+    "base_roll": 0.01,
+    "base_pitch": 0.01,
+    "susp_force_*": 0.01,
+    "*_f1_*": 0.02,
+    "*_n1_*": 0.02,
+}
+"""Largest accepted normalized RMS difference [-] between A and C, by channel pattern
+(issue 5): 1% on base height, roll, pitch and the suspension forces, 2% on the
+interaction wrenches."""
+
+_BASE = [("base_z", "m"), ("base_roll", "rad"), ("base_pitch", "rad"), ("base_yaw", "rad"), ("base_x", "m")]
+
+
+def channel_list(arm_names, n_joints) -> list[tuple[str, str, str]]:
+    """The compared channels as ``(column, group, unit)``."""
+    out = [(c, "base motion", u) for c, u in _BASE]
+    out += [(f"susp_force_{w}", "suspension forces", "N") for w in WHEEL_NAMES]
+    out += [(f"tire_force_{w}", "tire forces", "N") for w in WHEEL_NAMES]
+    for arm, n in zip(arm_names, n_joints):
+        out += [(f"{arm}_f1_{c}", f"{arm} interaction wrench", "N") for c in "xyz"]
+        out += [(f"{arm}_n1_{c}", f"{arm} interaction wrench", "N m") for c in "xyz"]
+        out += [(f"{arm}_tau{j}", f"{arm} joint torques", "N m") for j in range(1, n + 1)]
+    return out
+
+
+def tolerance_of(channel: str) -> float | None:
+    """The A-C tolerance of ``channel`` from :data:`TOLERANCES`, or None if not gated."""
+    for pattern, tol in TOLERANCES.items():
+        if fnmatch.fnmatchcase(channel, pattern):
+            return tol
+    return None
+
+
+def align(results: Mapping[str, "Result"], *, reference: str | None = None) -> dict[str, pd.DataFrame]:  # noqa: F821
+    """The results' tables on the reference's sample times within the common time span.
+
+    Args:
+        results: ``{name: Result}``, two or three of them.
+        reference: Name of the reference (default: the first).
+
+    Returns:
+        ``{name: DataFrame}``, same ``t`` column in all, other tables linearly interpolated.
+    """
+    if len(results) < 2:
+        raise ValueError(f"need at least two results to compare, got {len(results)}")
+    names = list(results)
+    reference = reference or names[0]
+    t_ref = results[reference].df["t"].to_numpy()
+    lo = max(float(r.df["t"].iloc[0]) for r in results.values())
+    hi = min(float(r.df["t"].iloc[-1]) for r in results.values())
+    keep = (t_ref >= lo - 1e-12) & (t_ref <= hi + 1e-12)
+    t = t_ref[keep]
+    out = {}
+    for name, res in results.items():
+        df = res.df
+        tt = df["t"].to_numpy()
+        if len(tt) == len(t_ref) and np.allclose(tt, t_ref, rtol=0, atol=1e-9):
+            out[name] = df[keep].reset_index(drop=True)
+            continue
+        cols = {"t": t}
+        for c in df.columns:
+            if c != "t" and np.issubdtype(df[c].dtype, np.number):
+                cols[c] = np.interp(t, tt, df[c].to_numpy())
+        out[name] = pd.DataFrame(cols)
+    return out
+
+
+def compare_results(results: Mapping[str, "Result"], *, reference: str | None = None) -> pd.DataFrame:  # noqa: F821
+    """Per channel and model: max abs difference and normalized RMS difference to the reference.
+
+    Args:
+        results: ``{name: Result}`` (e.g. ``{"A": a, "B": b, "C": c}``).
+        reference: Name of the reference (default: the first).
+
+    Returns:
+        One row per (channel, other model): ``channel, group, unit, reference, model,
+        max_abs_diff`` [unit], ``nrms_diff`` [-], ``ref_variation_rms`` [unit]
+        (RMS of the reference about its mean), ``tolerance`` (A-C gate or NaN).
+    """
+    names = list(results)
+    reference = reference or names[0]
+    tables = align(results, reference=reference)
+    params = results[reference].params
+    chans = channel_list(params.arm_names, [a.n_joints for a in params.arms])
+    rows = []
+    ref = tables[reference]
+    for other in names:
+        if other == reference:
+            continue
+        df = tables[other]
+        for col, group, unit in chans:
+            if col not in ref or col not in df:
+                continue
+            x, y = ref[col].to_numpy(), df[col].to_numpy()
+            d = y - x
+            var = float(np.sqrt(np.mean((x - x.mean()) ** 2)))
+            rms = float(np.sqrt(np.mean(d * d)))
+            tol = tolerance_of(col)
+            rows.append({
+                "channel": col, "group": group, "unit": unit, "reference": reference, "model": other,
+                "max_abs_diff": float(np.max(np.abs(d))),
+                "nrms_diff": rms / var if var > 0 else (0.0 if rms == 0 else np.inf),
+                "ref_variation_rms": var,
+                "tolerance": tol if tol is not None else np.nan,
+            })  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def check_tolerances(table: pd.DataFrame, *, model: str = "C") -> tuple[bool, pd.DataFrame]:
+    """Gate the rows of ``model`` against their tolerance.
+
+    Returns:
+        ``(passed, failures)``: True when every gated channel has ``nrms_diff <
+        tolerance``; the failing rows.
+    """
+    rows = table[(table["model"] == model) & table["tolerance"].notna()]
+    if rows.empty:
+        raise ValueError(f"no gated channels for model {model!r} in the table")
+    bad = rows[~(rows["nrms_diff"] < rows["tolerance"])]
+    return bad.empty, bad
+
+
+# --- figures and report ----------------------------------------------------------------------
+
+_STYLE = {"A": ("-", 1.6, "A: Pinocchio"), "B": ("--", 1.3, "B: analytical (paper)"), "C": (":", 2.0, "C: MuJoCo")}
+_SCALE = {"N": (1e-3, "kN"), "N m": (1e-3, "kN m"), "rad": (np.degrees(1.0), "deg"), "m": (1.0, "m")}
+
+
+def _figure(tables, chans, title, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(chans)
+    ncol = 2 if n > 3 else 1
+    nrow = (n + ncol - 1) // ncol
+    fig, axes = plt.subplots(nrow, ncol, figsize=(6.5 * ncol, 2.3 * nrow + 0.6), sharex=True, squeeze=False)
+    for ax, (col, _, unit) in zip(axes.flat, chans):
+        scale, shown = _SCALE.get(unit, (1.0, unit))
+        for name, df in tables.items():
+            ls, lw, label = _STYLE.get(name, ("-", 1.0, name))
+            ax.plot(df["t"], scale * df[col], ls, lw=lw, label=label)
+        ax.set_ylabel(f"{col} [{shown}]", fontsize=8)
+        ax.grid(alpha=0.3)
+    for ax in axes.flat[n:]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    axes.flat[0].legend(fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def plot_overlays(results: Mapping[str, "Result"], out_dir: Path) -> list[Path]:  # noqa: F821
+    """One PNG per group of channels, all models on the same axes (paper Figs. 8, 9 style)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    tables = align(results)
+    params = next(iter(results.values())).params
+    chans = channel_list(params.arm_names, [a.n_joints for a in params.arms])
+    groups: dict[str, list] = {}
+    for ch in chans:
+        groups.setdefault(ch[1], []).append(ch)
+    base = [c for c in groups.pop("base motion") if c[0] != "base_x"]
+    base.append(("base_vx", "base motion", "m/s"))
+    groups = {"base motion": base, **groups}
+    paths = []
+    for group, items in groups.items():
+        path = out_dir / (group.replace(" ", "_") + ".png")
+        paths.append(_figure(tables, items, group, path))
+    return paths
+
+
+def _fmt(x: float) -> str:
+    return "n/a" if not np.isfinite(x) else f"{x:.3g}"
+
+
+def report_markdown(table: pd.DataFrame, figures: list[Path], *, scenario_name: str, passed: bool,
+                    notes: str = "") -> str:
+    """The text of ``report.md``: the table first, then the verdict and the figures."""
+    models = [m for m in ("B", "C") if m in set(table["model"])]
+    head = ["channel", "unit"]
+    for m in models:
+        head += [f"A-{m} max abs", f"A-{m} nRMS"]
+    head += ["A-C tol", "A-C ok"]
+    lines = [f"# Verification of `{scenario_name}`: A (Pinocchio), B (paper's analytical model), C (MuJoCo)", ""]
+    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for ch, sub in table.groupby("channel", sort=False):
+        first = sub.iloc[0]
+        cells = [f"`{ch}`", first["unit"]]
+        for m in models:
+            r = sub[sub["model"] == m]
+            cells += [_fmt(r["max_abs_diff"].iloc[0]), _fmt(r["nrms_diff"].iloc[0])] if len(r) else ["", ""]
+        tol = first["tolerance"]
+        rc = sub[sub["model"] == "C"]
+        ok = "" if not np.isfinite(tol) or rc.empty else ("yes" if rc["nrms_diff"].iloc[0] < tol else "**NO**")
+        cells += [_fmt(tol) if np.isfinite(tol) else "", ok]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "nRMS = RMS(model - A) / RMS(A - mean(A)) on A's output times; max abs in the channel's unit.",
+        "",
+        f"**A vs C: {'PASSED' if passed else 'FAILED'}** (nRMS < 1% on base z, roll, pitch and the "
+        "suspension forces; < 2% on the interaction wrenches).",
+        "",
+    ]
+    if notes:
+        lines += [notes, ""]
+    lines += ["## Figures", ""]
+    lines += [f"- `{Path(f).name}`" for f in figures]
+    lines.append("")
+    for f in figures:
+        name = Path(f).name
+        lines += [f"### {Path(f).stem.replace('_', ' ')}", "", f"![{name}]({name})", ""]
+    return "\n".join(lines)
+
+
+def run_verification(scenario, out_dir, *, duration: float | None = None) -> tuple[pd.DataFrame, bool]:
+    """Run A, B and C on ``scenario``, write figures, ``comparison.csv`` and ``report.md``.
+
+    Args:
+        scenario: A :class:`~swmr.maneuver.Scenario`.
+        out_dir: Directory to write into (created).
+        duration: Overrides ``scenario.duration``, [s].
+
+    Returns:
+        ``(table, passed)``: the :func:`compare_results` table (reference A) and
+        whether A and C agree within :data:`TOLERANCES`.
+    """
+    from swmr.analytical import simulate_analytical
+    from swmr.crosscheck.mujoco import simulate_mujoco
+    from swmr.simulate import simulate
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if duration is not None:
+        scenario = scenario.replace(duration=duration)
+    log.info("model A (Pinocchio)")
+    a = simulate(scenario)
+    log.info("model B (analytical)")
+    b = simulate_analytical(scenario)
+    log.info("model C (MuJoCo)")
+    c = simulate_mujoco(scenario)
+    results = {"A": a, "B": b, "C": c}
+    table = compare_results(results)
+    passed, _ = check_tolerances(table, model="C")
+    table.to_csv(out_dir / "comparison.csv", index=False, float_format="%.6g")
+    figures = plot_overlays(results, out_dir)
+    notes = (
+        f"Run: {scenario.duration:g} s at dt = {scenario.dt:g} s (all three models), output every "
+        f"{scenario.output_dt:g} s. C's arm tracking error: {c.info['max_tracking_error']:.2e} rad. "
+        f"Wall time: A {a.info['wall_time']:.1f} s, B {b.info['wall_time']:.1f} s, C {c.info['wall_time']:.1f} s. "
+        "What was compared and why A and B differ: docs/verification.md."
+    )
+    (out_dir / "report.md").write_text(
+        report_markdown(table, figures, scenario_name=scenario.name, passed=passed, notes=notes)
+    )
+    return table, passed
