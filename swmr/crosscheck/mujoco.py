@@ -166,10 +166,13 @@ class MujocoRobot:
     Args:
         scenario: Robot, terrain, manoeuvre; ``scenario.dt`` is MuJoCo's time step.
         kp, kd: Gains of the drift correction of the prescribed arm motion,
-            [1/s^2] and [1/s].
+            [1/s^2] and [1/s] (a critically damped 20 rad/s loop, as model A's
+            torque-driven arms). The feed-forward does the tracking (errors ~1e-9 rad
+            at 5 ms); a stiff loop (kp = 1e4) would react to the RK4 stages' own
+            O(h^2) excursions and add ~0.1% to the wrenches for nothing.
     """
 
-    def __init__(self, scenario: Scenario, *, kp: float = 1e4, kd: float = 200.0):
+    def __init__(self, scenario: Scenario, *, kp: float = 400.0, kd: float = 40.0):
         mj = self.mj = _mujoco()
         self.scenario = scenario
         self.params = params = scenario.robot

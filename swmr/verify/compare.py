@@ -43,6 +43,36 @@ interaction wrenches."""
 _BASE = [("base_z", "m"), ("base_roll", "rad"), ("base_pitch", "rad"), ("base_yaw", "rad"), ("base_x", "m")]
 
 
+def shortened_paper_scenario(duration: float = 3.0, *, lift: tuple[float, float] = (0.5, 2.5),
+                             terrain_scale: float = 1.0, dt: float | None = None):
+    """The paper's manoeuvre, shortened so that the terrain and the arms both act within ``duration``.
+
+    Args:
+        duration: Simulated time, [s]; the front wheels reach the quintic rise at ~1.2 s.
+        lift: Start and end of the arms' lift (30 deg shoulder, 40 deg elbow), [s].
+        terrain_scale: Factor on both tracks' peak-to-lowest height (paper: 0.24 / 0.16 m).
+        dt: Integration step, [s]; default the scenario's (5 ms).
+    """
+    import dataclasses
+
+    from swmr.maneuver import QuinticTrajectory, Scenario
+    from swmr.terrain import PaperTerrain
+
+    sc = Scenario.paper()
+    arms = {n: QuinticTrajectory(times=lift, positions=tr.positions) for n, tr in sc.maneuver.arms.items()}
+    t = sc.terrain
+    terrain = PaperTerrain(
+        right=dataclasses.replace(t.right, rise=t.right.rise * terrain_scale),
+        left=dataclasses.replace(t.left, rise=t.left.rise * terrain_scale),
+        blend=t.blend,
+    )
+    changes = {"dt": dt} if dt is not None else {}
+    return sc.replace(
+        name="paper_short", duration=duration, terrain=terrain,
+        maneuver=dataclasses.replace(sc.maneuver, arms=arms), **changes,
+    )
+
+
 def channel_list(arm_names, n_joints) -> list[tuple[str, str, str]]:
     """The compared channels as ``(column, group, unit)``."""
     out = [(c, "base motion", u) for c, u in _BASE]
