@@ -1,0 +1,156 @@
+"""Model C (MuJoCo) against model A (Pinocchio): same robot, same force laws, another engine."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import swmr
+from swmr import PAPER, WHEEL_NAMES
+from swmr.crosscheck.mujoco import MujocoNotInstalled, MujocoRobot, mjcf_string, simulate_mujoco
+from swmr.dynamics import RobotDynamics
+from swmr.simulate import simulate, static_equilibrium
+from swmr.verify.compare import check_tolerances, compare_results, shortened_paper_scenario
+
+import mujoco  # noqa: E402  (the [test] extra installs it: these tests are never skipped)
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return shortened_paper_scenario(3.0)
+
+
+@pytest.fixture(scope="module")
+def runs(scenario):
+    """A and C on the shortened paper manoeuvre (terrain from 1.2 s, arm lift 0.5-2.5 s)."""
+    a = simulate(scenario)
+    c = simulate_mujoco(scenario)
+    return a, c, compare_results({"A": a, "C": c})
+
+
+def _random_state(robot, rng):
+    q = pin.randomConfiguration(robot.model, -np.ones(robot.model.nq), np.ones(robot.model.nq))
+    v = rng.normal(size=robot.model.nv)
+    return q, v
+
+
+def test_mjcf_is_generated_from_params():
+    """The MJCF carries the params' masses: a changed link mass shows up in MuJoCo's model."""
+    heavier = swmr.with_value(PAPER, "arms[1].link_masses[2]", 700.0)
+    m0 = mujoco.MjModel.from_xml_string(mjcf_string(PAPER))
+    m1 = mujoco.MjModel.from_xml_string(mjcf_string(heavier))
+    assert np.isclose(m0.body_mass.sum(), 27_436.0)
+    assert np.isclose(m1.body_mass.sum() - m0.body_mass.sum(), 12.0)
+    assert m0.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+
+
+def test_kinetic_energy_matches_pinocchio(paper_robot, rng):
+    """Same inertias and kinematics: 1/2 v^T M v agrees at random states (rotated base, bent arms),
+    which also checks the free-joint mapping (world linear velocity, wxyz quaternion)."""
+    mjr = MujocoRobot(shortened_paper_scenario(1.0))
+    m, d = mjr.model, mjr.data
+    pdata = paper_robot.model.createData()
+    M = np.zeros((m.nv, m.nv))
+    for _ in range(5):
+        q, v = _random_state(paper_robot, rng)
+        d.qpos[:], d.qvel[:] = mjr.qpos_qvel_from_pinocchio(paper_robot, q, v)
+        mujoco.mj_forward(m, d)
+        if hasattr(d, "qM"):
+            mujoco.mj_fullM(m, M, d.qM)
+        else:
+            mujoco.mj_fullM(m, d, M)
+        ke_mj = 0.5 * d.qvel @ M @ d.qvel
+        ke_pin = pin.computeKineticEnergy(paper_robot.model, pdata, q, v)
+        np.testing.assert_allclose(ke_mj, ke_pin, rtol=1e-10)
+        # and the round trip of the state mapping
+        q2, v2, _ = mjr.pinocchio_from_qpos_qvel(paper_robot, d.qpos, d.qvel, np.zeros(m.nv))
+        np.testing.assert_allclose(q2[:3], q[:3], atol=1e-12)
+        np.testing.assert_allclose(v2, v, atol=1e-12)
+
+
+def test_model_a_equilibrium_is_at_rest_in_mujoco(paper_robot):
+    """A's static equilibrium, mapped to MuJoCo, has zero free accelerations there: force points,
+    signs and preloads agree (a force applied at the wheel centre instead of the contact point,
+    or about the wrong axis, would pitch the base)."""
+    sc = shortened_paper_scenario(1.0)
+    q, v = static_equilibrium(RobotDynamics(paper_robot, sc), 0.0)
+    mjr = MujocoRobot(sc)
+    m, d = mjr.model, mjr.data
+    d.qpos[:], d.qvel[:] = mjr.qpos_qvel_from_pinocchio(paper_robot, q, v)
+    saved = (mujoco.get_mjcb_passive(), mujoco.get_mjcb_control())
+    mujoco.set_mjcb_passive(mjr.passive)
+    mujoco.set_mjcb_control(mjr.control)
+    try:
+        mujoco.mj_forward(m, d)
+    finally:
+        mujoco.set_mjcb_passive(saved[0])
+        mujoco.set_mjcb_control(saved[1])
+    # A's Newton solve leaves 1e-11 m/s^2; MuJoCo's own arithmetic adds round-off of ~1e-9
+    assert np.max(np.abs(d.qacc[mjr.free])) < 1e-8
+    np.testing.assert_allclose(mjr.last["tire"].sum(), 27_436 * PAPER.gravity, rtol=1e-9)
+
+
+def test_a_and_c_agree_on_the_shortened_paper_manoeuvre(runs):
+    """nRMS(A - C) < 1% on base z, roll, pitch and the suspension forces, < 2% on the wrenches.
+
+    Measured: ~5e-8 on the base motion, ~1e-5 on suspension forces and wrenches; the bound is
+    the issue's, the figures are far inside it."""
+    a, c, table = runs
+    passed, bad = check_tolerances(table, model="C")
+    assert passed, bad.to_string()
+    gated = table[table["tolerance"].notna()]
+    assert set(gated["channel"]) >= {"base_z", "base_roll", "base_pitch"} | {f"susp_force_{w}" for w in WHEEL_NAMES}
+    assert gated["channel"].str.contains("_f1_|_n1_").sum() == 12
+    # much tighter than the gate: same model, same force laws -> only integrator differences
+    assert table.set_index("channel").loc["base_z", "max_abs_diff"] < 1e-6  # [m]
+    assert table[table["group"] == "suspension forces"]["nrms_diff"].max() < 1e-4
+
+
+def test_arm_tracking_error_is_below_1e_4_rad(runs):
+    """C's computed torque follows the prescribed arm motion to < 1e-4 rad."""
+    a, c, _ = runs
+    assert c.info["max_tracking_error"] < 1e-4
+    for arm in PAPER.arm_names:
+        for j in (1, 2, 3):
+            col = f"{arm}_q{j}"
+            assert np.max(np.abs(c.df[col] - a.df[col])) < 1e-4
+    assert np.ptp(a.df["armR_q2"]) > 0.5  # the arms did move
+
+
+def test_remaining_difference_is_the_time_step():
+    """The A-C difference shrinks at RK4's order when dt halves (it is integration error of two
+    different fourth-order schemes on SE(3), not a modelling difference).
+
+    Measured max |A - C| of base z: 2.4e-9, 1.6e-10, 1.0e-11 m at 5, 2.5, 1.25 ms; of the
+    suspension force BR 0.094, 0.017, 0.0014 N. From 5 ms the wheel mode (|lambda| dt = 1.1)
+    is not yet in RK4's asymptotic range (ratio 5.5); from 2.5 ms on the ratio is 12-17."""
+    diffs = []
+    for dt in (2.5e-3, 1.25e-3):
+        sc = shortened_paper_scenario(2.0, lift=(0.3, 1.8), dt=dt).replace(output_dt=1e-2)
+        t = compare_results({"A": simulate(sc), "C": simulate_mujoco(sc)}).set_index("channel")
+        channels = ["base_z", "base_pitch", "tire_force_FR", "susp_force_BR", "armR_f1_z", "armR_n1_y"]
+        diffs.append(t.loc[channels, "max_abs_diff"].to_numpy())
+    ratio = diffs[0] / diffs[1]
+    assert np.all(ratio > 10.0), ratio  # 16 for a 4th-order error; a modelling error would give ~1
+
+
+def test_a_perturbed_parameter_in_c_is_caught(scenario, runs):
+    """A 3% stiffer suspension in C only (same initial state) fails the A-C comparison."""
+    a, _, _ = runs
+    stiff = scenario.replace(robot=swmr.with_value(PAPER, "suspension.stiffness", 1.03 * 45e4))
+    c = simulate_mujoco(stiff, initial_state=(a.q[0], a.v[0]))
+    passed, bad = check_tolerances(compare_results({"A": a, "C": c}), model="C")
+    assert not passed
+    assert bad["channel"].str.startswith("susp_force_").any()
+
+
+def test_missing_mujoco_gives_a_clear_error(monkeypatch):
+    """Without the [mujoco] extra, model C says what to install."""
+    monkeypatch.setitem(sys.modules, "mujoco", None)
+    with pytest.raises(MujocoNotInstalled, match=r"pip install 'swmr\[mujoco\]'"):
+        simulate_mujoco(shortened_paper_scenario(0.1))
+    with pytest.raises(ImportError):
+        simulate_mujoco(shortened_paper_scenario(0.1))
