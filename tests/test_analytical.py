@@ -1,0 +1,101 @@
+"""Model B (the paper's analytical base model) on its own and against model A."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from swmr import PAPER, WHEEL_NAMES
+from swmr.analytical import AnalyticalModel, simulate_analytical, small_angle_rotation, wrench_affine
+from swmr.closed_form import ArmMotion, BaseMotion, arm_wrenches
+from swmr.frames import rotation_from_euler_xyz
+from swmr.simulate import simulate
+from swmr.verify.compare import compare_results, shortened_paper_scenario
+
+MAIN = ["base_z", "base_roll", "base_pitch"] + [f"susp_force_{w}" for w in WHEEL_NAMES]
+
+
+@pytest.fixture(scope="module")
+def full_and_quarter():
+    """A - B tables on the shortened paper manoeuvre at the paper's terrain and at 1/4 of it."""
+    out = {}
+    for scale in (1.0, 0.25):
+        sc = shortened_paper_scenario(3.0, terrain_scale=scale)
+        a, b = simulate(sc), simulate_analytical(sc)
+        out[scale] = (a, b, compare_results({"A": a, "B": b}).set_index("channel"))
+    return out
+
+
+def test_small_angle_rotation_is_first_order_exact():
+    """(21b) differs from Rx Ry Rz by O(angle^2): 4x smaller when roll and pitch halve."""
+    errs = [
+        np.abs(small_angle_rotation(a, -a, 0.7) - rotation_from_euler_xyz(a, -a, 0.7)).max()
+        for a in (0.1, 0.05)
+    ]
+    assert errs[0] < 0.1**2 and 3.5 < errs[0] / errs[1] < 4.5
+
+
+def test_wrench_is_affine_in_the_base_acceleration(rng):
+    """W_1 = W0 + A nudot reproduces the closed form at a random base acceleration (the linear
+    system B solves each step rests on this), at a rotated base and a moving arm."""
+    model = AnalyticalModel(shortened_paper_scenario(1.0))
+    g = np.array([0.0, 0.0, -PAPER.gravity])
+    for _ in range(3):
+        R = rotation_from_euler_xyz(*rng.normal(scale=0.3, size=3))
+        nu, nudot = rng.normal(size=6), rng.normal(size=6)
+        motion = ArmMotion(rng.normal(size=3), rng.normal(size=3), rng.normal(size=3))
+        pos = rng.normal(size=3)
+        W0, A_f, A_n = wrench_affine(model.geoms[0], BaseMotion(pos, R, nu, np.zeros(6)), motion, gravity=g)
+        W = arm_wrenches(model.geoms[0], BaseMotion(pos, R, nu, nudot), motion, gravity=g)
+        scale = np.abs(W.f[0]).max() + np.abs(W.n[0]).max()
+        np.testing.assert_allclose(W0.f[0] + A_f @ nudot, W.f[0], atol=1e-10 * scale)
+        np.testing.assert_allclose(W0.n[0] + A_n @ nudot, W.n[0], atol=1e-10 * scale)
+
+
+def test_equilibrium_carries_the_weight_through_the_suspension():
+    """At rest the tires carry 27,436 kg, each suspension its corner load (A's preload), and each
+    wheel its suspension force plus its own weight: the wheel equation (28) needs F_susp (the
+    printed paper's equation, without it, would leave every wheel accelerating at F_susp / m_t)."""
+    model = AnalyticalModel(shortened_paper_scenario(1.0))
+    y = model.equilibrium(0.0)
+    dy, out = model.evaluate(0.0, y, outputs=True)
+    np.testing.assert_allclose(out["tire"].sum(), 27_436 * PAPER.gravity, rtol=1e-9)
+    np.testing.assert_allclose(out["susp"], model.preload, rtol=1e-9)
+    np.testing.assert_allclose(out["tire"], out["susp"] + PAPER.wheel.mass * PAPER.gravity, rtol=1e-9)
+    assert np.max(np.abs(dy[6:])) < 1e-8  # accelerations [m/s^2, rad/s^2]
+    # the printed (28) would give m_t Zddot = F_tire - m_t g = F_susp: tens of g
+    assert np.all(model.preload / PAPER.wheel.mass > 60 * PAPER.gravity)
+
+
+def test_b_has_every_contract_column(full_and_quarter):
+    """B fills the data contract (base, wheels, arms, wrenches, course keeper)."""
+    from swmr.result import CONTRACT_COLUMNS
+
+    _, b, _ = full_and_quarter[1.0]
+    assert set(CONTRACT_COLUMNS) <= set(b.df.columns)
+    assert np.all(np.isfinite(b.df.to_numpy()))
+
+
+def test_a_and_b_are_close_but_not_equal(full_and_quarter):
+    """The paper's reduced model follows A to a few percent on the paper terrain.
+
+    Measured nRMS(A - B), 3 s, arms lifting 0.5-2.5 s: base z 0.9%, roll 1.4%, pitch 0.3%,
+    suspension forces 1.1-2.1%; wrench components up to ~10% where they hardly vary (f1_y, n1_x).
+    The differences are B's simplifications (module docstring of swmr.analytical)."""
+    _, _, t = full_and_quarter[1.0]
+    nrms = t.loc[MAIN, "nrms_diff"]
+    assert nrms.max() < 0.05, nrms.to_dict()
+    assert nrms.min() > 1e-4  # a different model: if B equalled A to round-off, something is shared
+    for arm in PAPER.arm_names:
+        assert t.loc[[f"{arm}_f1_z", f"{arm}_n1_y", f"{arm}_tau2"], "nrms_diff"].max() < 0.1
+
+
+def test_a_b_differences_shrink_at_a_quarter_of_the_terrain(full_and_quarter):
+    """Small-angle terms and the vertical-only wheels matter less on a gentler ground: at 1/4
+    of the paper's terrain amplitude the normalized A - B differences of base z, roll, pitch and
+    every suspension force are smaller (measured: by 1.7x to 3.9x), the absolute ones by > 3x."""
+    full, quarter = full_and_quarter[1.0][2], full_and_quarter[0.25][2]
+    ratio = full.loc[MAIN, "nrms_diff"] / quarter.loc[MAIN, "nrms_diff"]
+    assert (ratio > 1.4).all(), ratio.to_dict()
+    ratio_abs = full.loc[MAIN, "max_abs_diff"] / quarter.loc[MAIN, "max_abs_diff"]
+    assert (ratio_abs > 3.0).all(), ratio_abs.to_dict()
