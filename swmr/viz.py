@@ -703,10 +703,14 @@ class Viewer:
         """The scene as an IPython ``HTML`` object (an iframe with the page inline), for notebooks."""
         from IPython.display import HTML
 
+        import warnings
+
         doc = html_lib.escape(self.html(), quote=True)
-        return HTML(
-            f'<iframe srcdoc="{doc}" style="width: 100%; height: {int(height)}px; border: none"></iframe>'
-        )
+        with warnings.catch_warnings():  # IPython suggests IFrame, which needs a URL: this page has none
+            warnings.simplefilter("ignore", UserWarning)
+            return HTML(
+                f'<iframe srcdoc="{doc}" style="width: 100%; height: {int(height)}px; border: none"></iframe>'
+            )
 
     def _repr_html_(self) -> str:
         return self.display_inline()._repr_html_() if self.mode is ViewerMode.OFFLINE else f"<a href='{self.url}'>{self.url}</a>"
