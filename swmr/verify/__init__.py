@@ -1,4 +1,6 @@
-"""Checks of swmr's models against each other: :mod:`swmr.verify.wrench` (closed form vs RNEA)."""
+"""Checks of swmr's models against each other: :mod:`swmr.verify.wrench` (closed form vs RNEA)
+and :mod:`swmr.verify.compare` (whole simulations: Pinocchio, the analytical model, MuJoCo; import it
+explicitly, it brings matplotlib)."""
 
 from swmr.verify.wrench import (
     TOLERANCE,
