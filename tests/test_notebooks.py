@@ -14,6 +14,7 @@ CELL_TIMEOUT = 300  # [s] per cell: each notebook takes a few seconds; this only
 
 
 def test_there_are_notebooks():
+    """notebooks/ holds 01, 02, 03 ... without gaps."""
     assert [p.name[:2] for p in PATHS] == [f"{i:02d}" for i in range(1, len(PATHS) + 1)] and len(PATHS) >= 3
 
 

@@ -212,3 +212,23 @@ def test_swmr_view_reports_a_missing_result(tmp_path):
 
     out = CliRunner().invoke(main, ["view", str(tmp_path)])
     assert out.exit_code != 0 and "cannot read the result" in out.output
+
+
+def test_swmr_simulate_view_plays_the_run(tmp_path, monkeypatch):
+    """`swmr simulate --view` hands its result and terrain to play_result (run here without waiting
+    for a browser and without holding the page)."""
+    import swmr.cli.view_cmd as view_cmd
+    from swmr.cli import main
+
+    calls = []
+    real = view_cmd.play_result
+
+    def play(result, terrain, **kw):
+        calls.append((result, terrain))
+        real(result, terrain, wait=False, hold=False, speed=50.0)
+
+    monkeypatch.setattr(view_cmd, "play_result", play)
+    out = CliRunner().invoke(main, ["simulate", "--duration", "0.3", "--no-plot", "--view", "--out", str(tmp_path / "r")])
+    assert out.exit_code == 0, out.output
+    assert len(calls) == 1 and isinstance(calls[0][1], PaperTerrain) and len(calls[0][0]) == 31
+    assert "http://127.0.0.1:" in out.output
