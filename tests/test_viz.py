@@ -232,3 +232,14 @@ def test_swmr_simulate_view_plays_the_run(tmp_path, monkeypatch):
     assert out.exit_code == 0, out.output
     assert len(calls) == 1 and isinstance(calls[0][1], PaperTerrain) and len(calls[0][0]) == 31
     assert "http://127.0.0.1:" in out.output
+
+
+def test_swmr_view_takes_the_terrain_of_a_scenario_file(result, tmp_path):
+    """--scenario FILE.toml draws that file's terrain (here scenarios/paper.toml)."""
+    from swmr.cli import main
+
+    toml = Path(__file__).resolve().parent.parent / "scenarios" / "paper.toml"
+    d = result.save(tmp_path / "paper")
+    out = CliRunner().invoke(main, ["view", str(d), "--scenario", str(toml), "--html", str(tmp_path / "p.html")])
+    assert out.exit_code == 0, out.output
+    assert f"terrain of {toml}" in out.output
