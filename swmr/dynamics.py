@@ -99,6 +99,7 @@ class RobotDynamics:
         self._zero3 = np.zeros(3)
         self.wheel_joint = [robot.wheels[w].joint.joint_id for w in WHEEL_NAMES]
         self.r_w = np.array(self.params.wheel.positions)  # (4, 3) base frame
+        self._r_w = self.r_w.tolist()
         self.radius = self.params.wheel.radius
         self.k_s = self.params.suspension.stiffness
         self.c_s = self.params.suspension.damping
@@ -113,6 +114,7 @@ class RobotDynamics:
         else:
             self._merged = None
         self._arm_cache: dict[float, tuple] = {}
+        self._arm_table: dict[float, tuple] = {}
         self.fext = pin.StdVec_Force()
         for _ in range(model.njoints):
             self.fext.append(pin.Force.Zero())
@@ -122,6 +124,7 @@ class RobotDynamics:
 
         q_home = robot.home_configuration()
         self.preload = suspension_preload(self.params, self._sprung_com_xy(q_home))
+        self._preload = self.preload.tolist()
         M = pin.crba(model, self.data, q_home)
         self.keeper = CourseKeeper(scenario.maneuver.keeper, robot.total_mass, float(M[5, 5]))
         self.speed = scenario.maneuver.speed
@@ -136,7 +139,19 @@ class RobotDynamics:
 
     # --- the prescribed arm motion ----------------------------------------------------------------
 
+    def prime_arm_reference(self, times) -> None:
+        """Evaluate the arm reference at all ``times`` [s] at once (vectorized) and keep it,
+        so that the integrator's stage times become look-ups. Times must be given exactly
+        as the caller will ask for them later (the float values are the keys)."""
+        if self._merged is None or not len(times):
+            return
+        q, qd, qdd = self._merged.sample(times)
+        self._arm_table = {float(t): (q[i], qd[i], qdd[i]) for i, t in enumerate(times)}
+
     def _arm_reference_model_order(self, t: float):
+        hit = self._arm_table.get(t)
+        if hit is not None:
+            return hit
         cached = self._arm_cache.get(t)
         if cached is not None:
             return cached
@@ -177,54 +192,71 @@ class RobotDynamics:
 
         Returns ``(tau, centre, ground, susp, tire, drive)`` with ``tau`` the
         generalized joint forces of the suspensions, shape ``(nv,)``.
+
+        Written with plain floats over the four wheels: on arrays of four, each
+        numpy call costs more than the arithmetic, and this runs four times per
+        step (half the cost of a step). The laws are those of :mod:`swmr.forces`.
         """
         R = pin.XYZQUATToSE3(q[:7]).rotation  # pin.integrate keeps the quaternion unit
-        p = q[:3]
-        v_lin, w = v[:3], v[3:6]
-        s, sd = q[self._q_s], v[self._v_s]
-        r = self.r_w.copy()
-        r[:, 2] += s
-        # wheel-centre position and velocity, base frame then world: v + w x r + sdot e_z
-        wx, wy, wz = w
-        vel_b = r @ np.array([[0.0, wz, -wy], [-wz, 0.0, wx], [wy, -wx, 0.0]])
-        vel_b += v_lin
-        vel_b[:, 2] += sd
-        both = np.concatenate((r, vel_b)) @ R.T
-        centre = both[:4] + p
-        vel = both[4:]
-        ground, gx, gy = self.terrain.height_and_slope(centre[:, 0], centre[:, 1])
-        lever = ground - centre[:, 2]  # contact point - wheel centre, along world z
-        penetration = lever + self.radius
-        rate = gx * vel[:, 0] + gy * vel[:, 1] - vel[:, 2]
-        # tire_force(), inlined: 0 in the air, never pulling, NaN kept
-        tire = np.maximum(self.k_t * penetration + self.c_t * rate, 0.0) * (penetration > 0.0)
-        susp = self.preload + self.k_s * s + self.c_s * sd
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+        px, py, pz = q[:3].tolist()
+        vx, vy, vz, wx, wy, wz = v[:6].tolist()  # base frame
+        s = q[self._q_s].tolist()
+        sd = v[self._v_s].tolist()
+
+        # wheel centres (world) and their velocities: R (v + w x r + sdot e_z), r = r_w + s e_z
+        cx, cy, cz, vel = [], [], [], []
+        for (rx, ry, rz), si, sdi in zip(self._r_w, s, sd):
+            rz += si
+            cx.append(px + r00 * rx + r01 * ry + r02 * rz)
+            cy.append(py + r10 * rx + r11 * ry + r12 * rz)
+            cz.append(pz + r20 * rx + r21 * ry + r22 * rz)
+            bx, by, bz = vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, vz + wx * ry - wy * rx + sdi
+            vel.append((r00 * bx + r01 * by + r02 * bz, r10 * bx + r11 * by + r12 * bz, r20 * bx + r21 * by + r22 * bz))
+        ground, gx, gy = (a.tolist() for a in self.terrain.height_and_slope(np.array(cx), np.array(cy)))
+
+        # tires: forces.tire_force, point by point (0 in the air, never pulling, NaN kept)
+        tire, lever, n_contact = [], [], 0
+        for i in range(4):
+            lz = ground[i] - cz[i]  # contact point - wheel centre, along world z
+            pen = lz + self.radius
+            if pen > 0.0:
+                f = self.k_t * pen + self.c_t * (gx[i] * vel[i][0] + gy[i] * vel[i][1] - vel[i][2])
+                if f < 0.0:
+                    f = 0.0
+            elif pen <= 0.0:
+                f = 0.0
+            else:  # NaN: let the integrator see it
+                f = math.nan
+            tire.append(f)
+            lever.append(lz)
+            n_contact += f > 0.0
+        susp = [p0 + self.k_s * si + self.c_s * sdi for p0, si, sdi in zip(self._preload, s, sd)]
 
         # course keeper, on the base CM in the world frame
         x_ref, v_ref, a_ref = self.speed(t)
-        yaw = math.atan2(-R[0, 1], R[0, 0])
-        ft, ffric, nn = self.keeper(x_ref, v_ref, a_ref, p, R @ v_lin, yaw, R[2] @ w)
-
-        # world forces on the wheels at their contact points, and their moments about the centres
-        wrench = np.zeros((8, 3))  # rows 0-3 forces, rows 4-7 moments, world frame
-        wrench[:4, 2] = tire
-        contact = tire > 0.0
-        n_contact = int(np.count_nonzero(contact))
+        yaw = math.atan2(-r01, r00)
+        v_world = (r00 * vx + r01 * vy + r02 * vz, r10 * vx + r11 * vy + r12 * vz, r20 * vx + r21 * vy + r22 * vz)
+        ft, ffric, nn = self.keeper(x_ref, v_ref, a_ref, (px, py, pz), v_world, yaw, r20 * wx + r21 * wy + r22 * wz)
+        hx = hy = 0.0  # horizontal force per wheel in contact, world
         if n_contact and (ft or ffric):
             c, sn = math.cos(yaw), math.sin(yaw)
-            share = contact / n_contact
-            wrench[:4, 0] = (ft * c - ffric * sn) * share
-            wrench[:4, 1] = (ft * sn + ffric * c) * share
-            wrench[4:, 0] = -lever * wrench[:4, 1]
-            wrench[4:, 1] = lever * wrench[:4, 0]
-        local = wrench @ R  # rows R^T w: each wheel joint frame is parallel to the base frame
+            hx, hy = (ft * c - ffric * sn) / n_contact, (ft * sn + ffric * c) / n_contact
+
+        # world force at the contact point -> wheel joint frame (parallel to the base): R^T F,
+        # and its moment about the wheel centre, lever along world z: R^T (lever e_z x F)
         for i, force in enumerate(self._wheel_forces):
-            force.linear = local[i]
-            force.angular = local[4 + i]
+            fz = tire[i]
+            fx, fy = (hx, hy) if fz > 0.0 else (0.0, 0.0)
+            mx, my = -lever[i] * fy, lever[i] * fx
+            force.linear = np.array((r00 * fx + r10 * fy + r20 * fz, r01 * fx + r11 * fy + r21 * fz,
+                                     r02 * fx + r12 * fy + r22 * fz))
+            force.angular = np.array((r00 * mx + r10 * my, r01 * mx + r11 * my, r02 * mx + r12 * my))
         self._base_force.angular = nn * R[2]  # R^T (0, 0, Nn)
+        susp_arr = np.array(susp)
         tau = np.zeros(self.model.nv)
-        tau[self._v_s] = -susp
-        return tau, centre, ground, susp, tire, (ft, ffric, nn)
+        tau[self._v_s] = -susp_arr
+        return tau, np.array((cx, cy, cz)).T, np.array(ground), susp_arr, np.array(tire), (ft, ffric, nn)
 
     # --- the derivative ---------------------------------------------------------------------------
 

@@ -82,6 +82,22 @@ class QuinticTrajectory:
         sdd = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (T * T)
         return ps[k] + s * dp, sd * dp, sdd * dp
 
+    def sample(self, times) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity, acceleration at many times [s], each ``(len(times), n_joints)``."""
+        t = np.asarray(times, dtype=float)
+        ts, ps = self._t, self._p
+        if ts.size == 1:
+            n = (t.size, self.n_joints)
+            return np.broadcast_to(ps[0], n).copy(), np.zeros(n), np.zeros(n)
+        k = np.clip(np.searchsorted(ts, t, side="right") - 1, 0, ts.size - 2)
+        T = (ts[k + 1] - ts[k])[:, None]
+        u = np.clip((t[:, None] - ts[k][:, None]) / T, 0.0, 1.0)
+        dp = ps[k + 1] - ps[k]
+        s = u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
+        sd = 30.0 * u * u * (1.0 - u) ** 2 / T
+        sdd = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (T * T)
+        return ps[k] + s * dp, sd * dp, sdd * dp
+
 
 @dataclass(frozen=True)
 class SpeedProfile:

@@ -33,6 +33,9 @@ RK4_STEP_LIMIT = 2.0
 """Largest |lambda| dt accepted, lambda the fastest wheel-mode eigenvalue (RK4 is
 stable up to about 2.8 on the imaginary axis; 2.0 keeps a margin)."""
 
+PRIME_BLOCK = 2000
+"""Steps whose arm reference is evaluated at once (bounded memory for long runs)."""
+
 RUNAWAY_SPEED = 1e3
 """A velocity component above this [m/s or rad/s] is taken as divergence."""
 
@@ -314,6 +317,9 @@ def simulate(
     try:
         for k in range(n_steps + 1):
             t = k * h
+            if k % PRIME_BLOCK == 0:  # the arm reference for the next block of steps, vectorized
+                ks = np.arange(k, min(k + PRIME_BLOCK, n_steps) + 1) * h  # as step() computes them
+                dyn.prime_arm_reference(np.concatenate((ks, ks + 0.5 * h, ks + h)))
             ev = dyn.evaluate(t, q, v)
             if k % every == 0:
                 rec.record(t, q, v, ev)
