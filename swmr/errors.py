@@ -61,3 +61,7 @@ class SimulationDiverged(SwmrError, RuntimeError):
 
 class StepTooLarge(SwmrError, ValueError):
     """The integration step cannot resolve the fastest mode of the model."""
+
+
+class ViewerError(SwmrError, RuntimeError):
+    """The meshcat viewer could not be started or reached, or was asked what it cannot do."""

@@ -10,7 +10,6 @@ the headline numbers.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 from dataclasses import dataclass, field

@@ -31,7 +31,7 @@ def _hand_corner_loads(params):
     m_base = params.base.mass
     moment_x, mass = 0.0, m_base
     for arm in params.arms:
-        (m1, m2, m3), (l1, l2, l3) = arm.link_masses, arm.link_lengths
+        (m1, m2, m3), (_, l2, l3) = arm.link_masses, arm.link_lengths
         _, q2, q3 = arm.home
         x0 = arm.mount[0]
         moment_x += m1 * x0 + m2 * (x0 + 0.5 * l2 * math.cos(q2))

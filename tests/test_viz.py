@@ -12,7 +12,6 @@ import pytest
 import umsgpack
 from click.testing import CliRunner
 
-import swmr
 from swmr.maneuver import Scenario, SpeedProfile
 from swmr.simulate import simulate
 from swmr.terrain import PaperTerrain

@@ -31,30 +31,25 @@ link (``<arm>_f1_*``), drawn from joint 1. Each family has one scale, in
 [N] per [m] of arrow, stated in the page's legend (:attr:`ForceScales`).
 """
 
-from __future__ import annotations
-
-import atexit
-import base64
 import contextlib
 import enum
-import html as html_lib
 import io
 import logging
 import math
 import os
-import subprocess
-import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from swmr.errors import ParameterError, SwmrError
+from swmr.errors import ParameterError, ViewerError
 from swmr.model import Robot, build_robot
 from swmr.params import WHEEL_NAMES, RobotParams
 from swmr.terrain import Terrain
+from swmr.viz.page import _SceneRecorder, scene_html
+from swmr.viz.scene import ForceScales, _arrow_pose, heightmap_from_result, terrain_strip
+from swmr.viz.server import MeshcatServer
 
 log = logging.getLogger(__name__)
 
@@ -62,13 +57,8 @@ BASE_RGBA = (0.85, 0.55, 0.10, 1.0)  # the URDF's "base" material (swmr.model)
 ARM_RGBA = (0.20, 0.40, 0.80, 1.0)  # the URDF's "arm" material
 TIRE_ARROW_RGB = (0.10, 0.70, 0.20)
 ARM_ARROW_RGB = (0.85, 0.10, 0.45)
-_GROUND_RGB = ((0.78, 0.76, 0.68), (0.62, 0.60, 0.53))  # stripes 1 m apart in x, to see the motion
 CAMERA_OFFSET = (-10.0, -13.0, 6.0)  # [m] camera position from the base CM, world frame
 FRAME_RATE = 30.0  # [1/s] at most this many animation frames per simulated second
-
-
-class ViewerError(SwmrError, RuntimeError):
-    """The meshcat server could not be started or reached."""
 
 
 class ViewerMode(enum.Enum):
@@ -76,343 +66,6 @@ class ViewerMode(enum.Enum):
 
     OFFLINE = "offline"  # kept in memory, written as a self-contained HTML page
     SERVER = "server"  # a local meshcat server (127.0.0.1) for a live browser view
-
-
-# --- the meshcat server, on localhost only ------------------------------------------------------------
-
-_SERVER_CODE = """
-import tornado.web
-_listen = tornado.web.Application.listen
-def _listen_on_loopback(self, port, address=None, **kwargs):
-    return _listen(self, port, address="127.0.0.1", **kwargs)
-tornado.web.Application.listen = _listen_on_loopback
-from meshcat.servers.zmqserver import ZMQWebSocketBridge
-bridge = ZMQWebSocketBridge(host="127.0.0.1")
-print("zmq_url=" + bridge.zmq_url, flush=True)
-print("web_url=" + bridge.web_url, flush=True)
-bridge.run()
-"""
-
-
-class MeshcatServer:
-    """A meshcat server subprocess whose sockets listen on 127.0.0.1 only.
-
-    meshcat 0.3.2's own ``meshcat.Visualizer(zmq_url=None)`` binds its ZeroMQ
-    socket to 127.0.0.1 but its web server (tornado's ``listen(port)``) to every
-    interface; this one passes ``address="127.0.0.1"`` to the web server too.
-
-    Attributes:
-        zmq_url: ``tcp://127.0.0.1:<port>`` for ``meshcat.Visualizer(zmq_url=...)``.
-        web_url: ``http://127.0.0.1:<port>/static/``, the page to open.
-    """
-
-    def __init__(self, *, timeout: float = 30.0):
-        self._proc = subprocess.Popen(
-            [sys.executable, "-u", "-c", _SERVER_CODE],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.DEVNULL,
-            start_new_session=True,
-        )
-        atexit.register(self.close)
-        urls = {}
-        deadline = time.monotonic() + timeout
-        while len(urls) < 2:
-            line = self._proc.stdout.readline().decode("utf-8", "replace").strip()
-            if not line and self._proc.poll() is not None:
-                raise ViewerError(f"the meshcat server exited with code {self._proc.returncode} before it was ready")
-            if "=" in line:
-                key, value = line.split("=", 1)
-                if key in ("zmq_url", "web_url"):
-                    urls[key] = value
-            if time.monotonic() > deadline:
-                self.close()
-                raise ViewerError(f"the meshcat server gave no URLs within {timeout} s")
-        self.zmq_url: str = urls["zmq_url"]
-        self.web_url: str = urls["web_url"]
-
-    @property
-    def pid(self) -> int:
-        """Process id of the server."""
-        return self._proc.pid
-
-    @property
-    def running(self) -> bool:
-        return self._proc.poll() is None
-
-    def close(self) -> None:
-        """Stop the server (idempotent)."""
-        if self._proc.poll() is None:
-            self._proc.terminate()
-            try:
-                self._proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                self._proc.kill()
-                self._proc.wait()
-        if self._proc.stdout is not None:
-            self._proc.stdout.close()
-
-
-# --- the in-memory scene and its HTML page -------------------------------------------------------------
-
-
-class _SceneRecorder:
-    """Stands in for meshcat's ``ViewerWindow``: keeps the scene in memory.
-
-    Holds, per scene-tree path, the last object, its properties and transform,
-    as meshcat's server does, and the last animation apart, to replay it last.
-    """
-
-    web_url = None
-
-    def __init__(self):
-        from meshcat.servers.tree import SceneTree
-
-        self._new_tree = SceneTree
-        self.tree = SceneTree()
-        self.animation: bytes | None = None
-
-    def send(self, command) -> None:
-        import umsgpack
-        from meshcat.servers.tree import find_node
-
-        data = command.lower()
-        packed = umsgpack.packb(data)
-        kind = data["type"]
-        if kind == "set_animation":
-            self.animation = packed
-            return
-        path = [p for p in data["path"].split("/") if p]
-        if kind == "delete":
-            if not path:
-                self.tree = self._new_tree()
-                self.animation = None
-            else:
-                parent = find_node(self.tree, path[:-1])
-                parent.pop(path[-1], None)
-            return
-        node = find_node(self.tree, path)
-        if kind == "set_object":
-            node.object = packed
-            node.properties = []
-        elif kind == "set_transform":
-            node.transform = packed
-        elif kind == "set_property":
-            node.properties.append(packed)
-        else:
-            raise ViewerError(f"meshcat command {kind!r} is not supported offline")
-
-    def commands(self) -> list[bytes]:
-        """The packed commands that rebuild the scene, in order, the animation last."""
-        from meshcat.servers.tree import walk
-
-        out = []
-        for node in walk(self.tree):
-            if node.object is not None:
-                out.append(node.object)
-            out.extend(node.properties)
-            if node.transform is not None:
-                out.append(node.transform)
-        if self.animation is not None:
-            out.append(self.animation)
-        return out
-
-    def get_scene(self) -> str:
-        return scene_html(self.commands())
-
-    def get_image(self):  # pragma: no cover - Pinocchio only checks that it exists
-        raise ViewerError("no image offline: export the HTML and screenshot it in a browser")
-
-
-def _viewer_js() -> str:
-    import meshcat.servers.zmqserver as zs
-
-    return (Path(zs.VIEWER_ROOT) / "main.min.js").read_text(encoding="utf-8")
-
-
-def scene_html(commands: list[bytes], *, title: str = "swmr", legend: str = "") -> str:
-    """A self-contained page that replays meshcat ``commands`` (packed msgpack bytes) in order.
-
-    Args:
-        commands: As from meshcat's ``Command.lower()`` packed with umsgpack.
-        title: The page title.
-        legend: Optional text (plain, escaped here) shown in a box at the top left.
-    """
-    calls = "\n".join(f'swmrCommand("{base64.b64encode(c).decode("ascii")}");' for c in commands)
-    box = ""
-    if legend:
-        lines = "<br>".join(html_lib.escape(line) for line in legend.splitlines())
-        box = f'<div id="swmr-legend">{lines}</div>'
-    return f"""<!DOCTYPE html>
-<html>
-<head>
-<meta charset="utf-8">
-<title>{html_lib.escape(title)}</title>
-<style>
-body {{ margin: 0; }}
-#meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
-#swmr-legend {{ position: absolute; top: 8px; left: 8px; padding: 6px 8px; font: 12px sans-serif;
-  color: #222; background: rgba(255, 255, 255, 0.8); border-radius: 4px; pointer-events: none; }}
-</style>
-</head>
-<body>
-<div id="meshcat-pane"></div>
-{box}
-<script>
-{_viewer_js()}
-</script>
-<script>
-var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
-function swmrCommand(b64) {{
-  var s = atob(b64);
-  var bytes = new Uint8Array(s.length);
-  for (var i = 0; i < s.length; i++) bytes[i] = s.charCodeAt(i);
-  viewer.handle_command_bytearray(bytes);
-}}
-{calls}
-</script>
-</body>
-</html>
-"""
-
-
-# --- terrain mesh and arrows ----------------------------------------------------------------------------
-
-
-def terrain_strip(terrain: Terrain, x_range: tuple[float, float], y_range: tuple[float, float], *,
-                  dx: float = 0.1, ny: int = 7) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A triangle mesh of the ground over a rectangle, sampled from ``terrain.height``.
-
-    Args:
-        terrain: The ground.
-        x_range: ``(x0, x1)`` [m], world.
-        y_range: ``(y0, y1)`` [m], world.
-        dx: Sample spacing along x [m].
-        ny: Samples across y.
-
-    Returns:
-        ``(vertices (n, 3) [m] world, faces (m, 3) vertex indices, colours (n, 3) RGB in [0, 1])``;
-        the colour alternates in 1 m stripes along x, so motion over flat ground shows.
-    """
-    (x0, x1), (y0, y1) = x_range, y_range
-    if not (x1 > x0 and y1 > y0 and dx > 0 and ny >= 2):
-        raise ParameterError("terrain mesh", (x_range, y_range, dx, ny), "needs x1 > x0, y1 > y0, dx > 0, ny >= 2")
-    xs = np.linspace(x0, x1, max(2, int(math.ceil((x1 - x0) / dx)) + 1))
-    ys = np.linspace(y0, y1, ny)
-    X, Y = np.meshgrid(xs, ys, indexing="ij")
-    Z = np.asarray(terrain.height(X, Y), dtype=float)
-    vertices = np.stack([X, Y, Z], axis=-1).reshape(-1, 3)
-    nx = xs.size
-    i, j = np.meshgrid(np.arange(nx - 1), np.arange(ny - 1), indexing="ij")
-    a = (i * ny + j).ravel()
-    b, c, d = a + ny, a + ny + 1, a + 1
-    faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
-    stripe = (np.floor(X) % 2).astype(int).reshape(-1)
-    colors = np.asarray(_GROUND_RGB)[stripe]
-    return vertices, faces, colors
-
-
-def _nice(x: float) -> float:
-    """``x`` rounded up to 1, 2 or 5 times a power of ten."""
-    if not (x > 0 and math.isfinite(x)):
-        return 1.0
-    p = 10.0 ** math.floor(math.log10(x))
-    for m in (1.0, 2.0, 5.0, 10.0):
-        if x <= m * p * (1 + 1e-9):
-            return m * p
-    return 10.0 * p
-
-
-@dataclass(frozen=True)
-class ForceScales:
-    """How long the force arrows are.
-
-    Attributes:
-        tire: Newtons per metre of a tire-force arrow, [N/m].
-        arm: Newtons per metre of an arm interaction-force arrow, [N/m].
-    """
-
-    tire: float
-    arm: float
-
-    @classmethod
-    def for_result(cls, result, robot: Robot) -> "ForceScales":
-        """Tire: a wheel's static share of the weight draws 1.5 m; arm: the largest |f1| of
-        the result draws 3 m; both rounded up to 1, 2 or 5 x 10^k N/m."""
-        weight = robot.total_mass * robot.params.gravity
-        peak = 0.0
-        for arm in robot.arms:
-            cols = [f"{arm}_f1_{c}" for c in "xyz"]
-            if all(c in result.df for c in cols):
-                peak = max(peak, float(np.max(np.linalg.norm(result.df[cols].to_numpy(), axis=1))))
-        return cls(tire=_nice(weight / 4 / 1.5), arm=_nice(peak / 3.0) if peak > 0 else 1e4)
-
-    def legend(self) -> str:
-        return (
-            f"green arrows: ground force on each wheel (vertical), 1 m = {self.tire / 1e3:g} kN\n"
-            f"pink arrows: force of the base on each arm's first link, at joint 1, 1 m = {self.arm / 1e3:g} kN"
-        )
-
-
-def _arrow_pose(origin: np.ndarray, vector: np.ndarray) -> tuple[np.ndarray, float]:
-    """Placement (4 x 4, the y axis along ``vector``) and length [m] of an arrow."""
-    length = float(np.linalg.norm(vector))
-    T = np.eye(4)
-    T[:3, 3] = origin
-    if length > 1e-9:
-        T[:3, :3] = pin.Quaternion.FromTwoVectors(np.array([0.0, 1.0, 0.0]), vector / length).matrix()
-    return T, length
-
-
-def heightmap_from_result(result, robot: Robot | None = None, *, margin: float = 20.0):
-    """The ground a saved result drove over, rebuilt from its ``terrain_<W>`` columns.
-
-    A result does not store its terrain; its table holds the ground height under
-    each wheel centre at every sample. This puts each sample at the wheel
-    centre's world x (forward kinematics of ``result.q``) and builds a
-    :class:`~swmr.terrain.Heightmap`: along each track (the wheels of one side
-    share a y), the recorded heights sorted by x, linearly interpolated; across
-    each track constant over +-1 m (less if the tracks are closer); between the
-    tracks linear; before the first and after the last sample constant over
-    ``margin`` [m]. Exact under the wheel centres, an approximation elsewhere.
-
-    Args:
-        result: A :class:`~swmr.result.Result` with the ``terrain_<W>`` columns.
-        robot: Its robot (built from ``result.params`` when None).
-        margin: Flat extension before and after the recorded x range, [m].
-    """
-    from swmr.terrain import Heightmap
-
-    robot = robot if robot is not None else build_robot(result.params)
-    model, data = robot.model, robot.model.createData()
-    xy = {w: np.empty((len(result.t), 2)) for w in robot.wheels}
-    for i, q in enumerate(result.q):
-        pin.framesForwardKinematics(model, data, q)
-        for w, ref in robot.wheels.items():
-            xy[w][i] = data.oMf[ref.frame_id].translation[:2]
-    tracks: dict[float, list[str]] = {}
-    for w in robot.wheels:
-        if f"terrain_{w}" not in result.df:
-            raise ParameterError("result.df", f"terrain_{w}", "is missing: cannot rebuild the terrain")
-        y = round(float(robot.params.wheel.position(w)[1]), 6)
-        tracks.setdefault(y, []).append(w)
-    x_all = np.concatenate([xy[w][:, 0] for w in robot.wheels])
-    grid_x = np.unique(np.concatenate([x_all, [x_all.min() - margin, x_all.max() + margin]]))
-    profiles = []
-    for y, wheels in sorted(tracks.items()):
-        x = np.concatenate([xy[w][:, 0] for w in wheels])
-        z = np.concatenate([result.df[f"terrain_{w}"].to_numpy(float) for w in wheels])
-        order = np.argsort(x, kind="stable")
-        profiles.append((y, np.interp(grid_x, x[order], z[order])))
-    ys = [y for y, _ in profiles]
-    half = 1.0 if len(ys) < 2 else min(1.0, 0.45 * float(np.min(np.diff(ys))))
-    grid_y, columns = [], []
-    for y, z in profiles:
-        grid_y += [y - half, y + half]
-        columns += [z, z]
-    return Heightmap(grid_x, np.array(grid_y), np.stack(columns, axis=1), source="recorded terrain_<W> columns")
-
-
-# --- the viewer ------------------------------------------------------------------------------------------
 
 
 class Viewer:
@@ -701,11 +354,12 @@ class Viewer:
 
     def display_inline(self, *, height: int = 450):
         """The scene as an IPython ``HTML`` object (an iframe with the page inline), for notebooks."""
-        from IPython.display import HTML
-
+        import html
         import warnings
 
-        doc = html_lib.escape(self.html(), quote=True)
+        from IPython.display import HTML
+
+        doc = html.escape(self.html(), quote=True)
         with warnings.catch_warnings():  # IPython suggests IFrame, which needs a URL: this page has none
             warnings.simplefilter("ignore", UserWarning)
             return HTML(
@@ -720,3 +374,17 @@ def _translation(p) -> np.ndarray:
     T = np.eye(4)
     T[:3, 3] = p
     return T
+
+
+__all__ = [
+    "ARM_RGBA",
+    "BASE_RGBA",
+    "ForceScales",
+    "MeshcatServer",
+    "Viewer",
+    "ViewerError",
+    "ViewerMode",
+    "heightmap_from_result",
+    "scene_html",
+    "terrain_strip",
+]

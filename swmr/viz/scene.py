@@ -1,0 +1,150 @@
+"""What the viewer draws besides the robot: the terrain mesh, force-arrow scales and poses,
+and the ground rebuilt from a saved result."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from swmr.errors import ParameterError
+from swmr.model import Robot, build_robot
+from swmr.terrain import Terrain
+
+_GROUND_RGB = ((0.78, 0.76, 0.68), (0.62, 0.60, 0.53))  # stripes 1 m apart in x, to see the motion
+
+
+def terrain_strip(terrain: Terrain, x_range: tuple[float, float], y_range: tuple[float, float], *,
+                  dx: float = 0.1, ny: int = 7) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A triangle mesh of the ground over a rectangle, sampled from ``terrain.height``.
+
+    Args:
+        terrain: The ground.
+        x_range: ``(x0, x1)`` [m], world.
+        y_range: ``(y0, y1)`` [m], world.
+        dx: Sample spacing along x [m].
+        ny: Samples across y.
+
+    Returns:
+        ``(vertices (n, 3) [m] world, faces (m, 3) vertex indices, colours (n, 3) RGB in [0, 1])``;
+        the colour alternates in 1 m stripes along x, so motion over flat ground shows.
+    """
+    (x0, x1), (y0, y1) = x_range, y_range
+    if not (x1 > x0 and y1 > y0 and dx > 0 and ny >= 2):
+        raise ParameterError("terrain mesh", (x_range, y_range, dx, ny), "needs x1 > x0, y1 > y0, dx > 0, ny >= 2")
+    xs = np.linspace(x0, x1, max(2, int(math.ceil((x1 - x0) / dx)) + 1))
+    ys = np.linspace(y0, y1, ny)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    Z = np.asarray(terrain.height(X, Y), dtype=float)
+    vertices = np.stack([X, Y, Z], axis=-1).reshape(-1, 3)
+    nx = xs.size
+    i, j = np.meshgrid(np.arange(nx - 1), np.arange(ny - 1), indexing="ij")
+    a = (i * ny + j).ravel()
+    b, c, d = a + ny, a + ny + 1, a + 1
+    faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    stripe = (np.floor(X) % 2).astype(int).reshape(-1)
+    colors = np.asarray(_GROUND_RGB)[stripe]
+    return vertices, faces, colors
+
+
+def _nice(x: float) -> float:
+    """``x`` rounded up to 1, 2 or 5 times a power of ten."""
+    if not (x > 0 and math.isfinite(x)):
+        return 1.0
+    p = 10.0 ** math.floor(math.log10(x))
+    for m in (1.0, 2.0, 5.0, 10.0):
+        if x <= m * p * (1 + 1e-9):
+            return m * p
+    return 10.0 * p
+
+
+@dataclass(frozen=True)
+class ForceScales:
+    """How long the force arrows are.
+
+    Attributes:
+        tire: Newtons per metre of a tire-force arrow, [N/m].
+        arm: Newtons per metre of an arm interaction-force arrow, [N/m].
+    """
+
+    tire: float
+    arm: float
+
+    @classmethod
+    def for_result(cls, result, robot: Robot) -> "ForceScales":
+        """Tire: a wheel's static share of the weight draws 1.5 m; arm: the largest |f1| of
+        the result draws 3 m; both rounded up to 1, 2 or 5 x 10^k N/m."""
+        weight = robot.total_mass * robot.params.gravity
+        peak = 0.0
+        for arm in robot.arms:
+            cols = [f"{arm}_f1_{c}" for c in "xyz"]
+            if all(c in result.df for c in cols):
+                peak = max(peak, float(np.max(np.linalg.norm(result.df[cols].to_numpy(), axis=1))))
+        return cls(tire=_nice(weight / 4 / 1.5), arm=_nice(peak / 3.0) if peak > 0 else 1e4)
+
+    def legend(self) -> str:
+        return (
+            f"green arrows: ground force on each wheel (vertical), 1 m = {self.tire / 1e3:g} kN\n"
+            f"pink arrows: force of the base on each arm's first link, at joint 1, 1 m = {self.arm / 1e3:g} kN"
+        )
+
+
+def _arrow_pose(origin: np.ndarray, vector: np.ndarray) -> tuple[np.ndarray, float]:
+    """Placement (4 x 4, the y axis along ``vector``) and length [m] of an arrow."""
+    length = float(np.linalg.norm(vector))
+    T = np.eye(4)
+    T[:3, 3] = origin
+    if length > 1e-9:
+        T[:3, :3] = pin.Quaternion.FromTwoVectors(np.array([0.0, 1.0, 0.0]), vector / length).matrix()
+    return T, length
+
+
+def heightmap_from_result(result, robot: Robot | None = None, *, margin: float = 20.0):
+    """The ground a saved result drove over, rebuilt from its ``terrain_<W>`` columns.
+
+    A result does not store its terrain; its table holds the ground height under
+    each wheel centre at every sample. This puts each sample at the wheel
+    centre's world x (forward kinematics of ``result.q``) and builds a
+    :class:`~swmr.terrain.Heightmap`: along each track (the wheels of one side
+    share a y), the recorded heights sorted by x, linearly interpolated; across
+    each track constant over +-1 m (less if the tracks are closer); between the
+    tracks linear; before the first and after the last sample constant over
+    ``margin`` [m]. Exact under the wheel centres, an approximation elsewhere.
+
+    Args:
+        result: A :class:`~swmr.result.Result` with the ``terrain_<W>`` columns.
+        robot: Its robot (built from ``result.params`` when None).
+        margin: Flat extension before and after the recorded x range, [m].
+    """
+    from swmr.terrain import Heightmap
+
+    robot = robot if robot is not None else build_robot(result.params)
+    model, data = robot.model, robot.model.createData()
+    xy = {w: np.empty((len(result.t), 2)) for w in robot.wheels}
+    for i, q in enumerate(result.q):
+        pin.framesForwardKinematics(model, data, q)
+        for w, ref in robot.wheels.items():
+            xy[w][i] = data.oMf[ref.frame_id].translation[:2]
+    tracks: dict[float, list[str]] = {}
+    for w in robot.wheels:
+        if f"terrain_{w}" not in result.df:
+            raise ParameterError("result.df", f"terrain_{w}", "is missing: cannot rebuild the terrain")
+        y = round(float(robot.params.wheel.position(w)[1]), 6)
+        tracks.setdefault(y, []).append(w)
+    x_all = np.concatenate([xy[w][:, 0] for w in robot.wheels])
+    grid_x = np.unique(np.concatenate([x_all, [x_all.min() - margin, x_all.max() + margin]]))
+    profiles = []
+    for y, wheels in sorted(tracks.items()):
+        x = np.concatenate([xy[w][:, 0] for w in wheels])
+        z = np.concatenate([result.df[f"terrain_{w}"].to_numpy(float) for w in wheels])
+        order = np.argsort(x, kind="stable")
+        profiles.append((y, np.interp(grid_x, x[order], z[order])))
+    ys = [y for y, _ in profiles]
+    half = 1.0 if len(ys) < 2 else min(1.0, 0.45 * float(np.min(np.diff(ys))))
+    grid_y, columns = [], []
+    for y, z in profiles:
+        grid_y += [y - half, y + half]
+        columns += [z, z]
+    return Heightmap(grid_x, np.array(grid_y), np.stack(columns, axis=1), source="recorded terrain_<W> columns")

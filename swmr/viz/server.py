@@ -1,0 +1,81 @@
+"""A meshcat server subprocess that listens on 127.0.0.1 only."""
+
+from __future__ import annotations
+
+import atexit
+import subprocess
+import sys
+import time
+
+from swmr.errors import ViewerError
+
+_SERVER_CODE = """
+import tornado.web
+_listen = tornado.web.Application.listen
+def _listen_on_loopback(self, port, address=None, **kwargs):
+    return _listen(self, port, address="127.0.0.1", **kwargs)
+tornado.web.Application.listen = _listen_on_loopback
+from meshcat.servers.zmqserver import ZMQWebSocketBridge
+bridge = ZMQWebSocketBridge(host="127.0.0.1")
+print("zmq_url=" + bridge.zmq_url, flush=True)
+print("web_url=" + bridge.web_url, flush=True)
+bridge.run()
+"""
+
+
+class MeshcatServer:
+    """A meshcat server subprocess whose sockets listen on 127.0.0.1 only.
+
+    meshcat 0.3.2's own ``meshcat.Visualizer(zmq_url=None)`` binds its ZeroMQ
+    socket to 127.0.0.1 but its web server (tornado's ``listen(port)``) to every
+    interface; this one passes ``address="127.0.0.1"`` to the web server too.
+
+    Attributes:
+        zmq_url: ``tcp://127.0.0.1:<port>`` for ``meshcat.Visualizer(zmq_url=...)``.
+        web_url: ``http://127.0.0.1:<port>/static/``, the page to open.
+    """
+
+    def __init__(self, *, timeout: float = 30.0):
+        self._proc = subprocess.Popen(
+            [sys.executable, "-u", "-c", _SERVER_CODE],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )
+        atexit.register(self.close)
+        urls = {}
+        deadline = time.monotonic() + timeout
+        while len(urls) < 2:
+            line = self._proc.stdout.readline().decode("utf-8", "replace").strip()
+            if not line and self._proc.poll() is not None:
+                raise ViewerError(f"the meshcat server exited with code {self._proc.returncode} before it was ready")
+            if "=" in line:
+                key, value = line.split("=", 1)
+                if key in ("zmq_url", "web_url"):
+                    urls[key] = value
+            if time.monotonic() > deadline:
+                self.close()
+                raise ViewerError(f"the meshcat server gave no URLs within {timeout} s")
+        self.zmq_url: str = urls["zmq_url"]
+        self.web_url: str = urls["web_url"]
+
+    @property
+    def pid(self) -> int:
+        """Process id of the server."""
+        return self._proc.pid
+
+    @property
+    def running(self) -> bool:
+        return self._proc.poll() is None
+
+    def close(self) -> None:
+        """Stop the server (idempotent)."""
+        if self._proc.poll() is None:
+            self._proc.terminate()
+            try:
+                self._proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self._proc.kill()
+                self._proc.wait()
+        if self._proc.stdout is not None:
+            self._proc.stdout.close()
