@@ -25,10 +25,8 @@ from swmr.closed_form import (
 from swmr.errors import ParameterError
 from swmr.frames import nudot_from_a, rotation_from_euler_xyz
 from swmr.verify.wrench import locate_arms, pinocchio_joint_wrenches
-try:
-    from tests.robots import PANDA_JOINTS, example_robot_data_urdf, prismatic_arm_params, three_arms_params, ur5_panda_model
-except ModuleNotFoundError:  # tests/ is no package: pytest's rootdir insertion puts tests/ on sys.path
-    from robots import PANDA_JOINTS, example_robot_data_urdf, prismatic_arm_params, three_arms_params, ur5_panda_model
+
+from tests.robots import PANDA_JOINTS, example_robot_data_urdf, prismatic_arm_params, three_arms_params, ur5_panda_model
 
 G = 9.81
 # Both sides are exact formulas evaluated in double precision: measured disagreement is a few

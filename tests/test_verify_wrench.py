@@ -16,10 +16,7 @@ from swmr.errors import ParameterError, UnknownNameError
 from swmr.verify import TOLERANCE, check_random_states, check_trajectory, compare_state, locate_arms, summarize, worst_case
 from swmr.verify.wrench import COLUMNS, random_state
 
-try:
-    from tests.robots import ur5_panda_model
-except ModuleNotFoundError:  # tests/ is no package: pytest's rootdir insertion puts tests/ on sys.path
-    from robots import ur5_panda_model
+from tests.robots import ur5_panda_model
 
 
 def test_table_layout(paper_robot, rng):
@@ -110,6 +107,8 @@ def test_recorded_interaction_wrench_is_the_closed_form(short_paper_run):
             n1 = df.loc[k, [f"{arm.name}_n1_{c}" for c in "xyz"]].to_numpy(float)
             np.testing.assert_allclose(f1, w.f[0], rtol=0, atol=1e-9 * np.abs(w.f[0]).max())
             np.testing.assert_allclose(n1, w.n[0], rtol=0, atol=1e-9 * np.abs(w.n[0]).max())
+            tau = df.loc[k, [f"{arm.name}_tau{j + 1}" for j in range(arm.n_joints)]].to_numpy(float)
+            np.testing.assert_allclose(tau, w.tau, rtol=0, atol=1e-9 * np.abs(w.tau).max())
 
 
 # --- the command line -------------------------------------------------------------------------
