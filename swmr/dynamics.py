@@ -238,6 +238,8 @@ class RobotDynamics:
         yaw = math.atan2(-r01, r00)
         v_world = (r00 * vx + r01 * vy + r02 * vz, r10 * vx + r11 * vy + r12 * vz, r20 * vx + r21 * vy + r22 * vz)
         ft, ffric, nn = self.keeper(x_ref, v_ref, a_ref, (px, py, pz), v_world, yaw, r20 * wx + r21 * wy + r22 * wz)
+        if not n_contact:  # nothing to push on: the keeper's forces are not applied (nor reported)
+            ft = ffric = 0.0
         hx = hy = 0.0  # horizontal force per wheel in contact, world
         if n_contact and (ft or ffric):
             c, sn = math.cos(yaw), math.sin(yaw)

@@ -27,7 +27,8 @@ class ParameterError(SwmrError, ValueError):
         self.field = field
         self.value = value
         self.requirement = requirement
-        super().__init__(f"{field} = {value!r} {requirement}")
+        shown = value.item() if getattr(value, "ndim", None) == 0 else value  # numpy scalar -> float
+        super().__init__(f"{field} = {shown!r} {requirement}")
 
     def with_prefix(self, prefix: str) -> "ParameterError":
         """The same error with ``prefix`` put before the field path."""

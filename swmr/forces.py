@@ -116,8 +116,9 @@ class CourseKeeper:
     Args:
         gains: The loop gains.
         mass: Total mass of the robot, [kg] (scales FT and Ffric).
-        yaw_inertia: Inertia of the whole robot about the vertical through its
-            CM, [kg m^2] (scales Nn).
+        yaw_inertia: A yaw inertia of the whole robot, [kg m^2] (scales Nn); the
+            simulation passes its mass matrix's base-yaw entry (about the base z
+            axis through the base CM, at the home posture).
     """
 
     def __init__(self, gains: CourseKeeperParams, mass: float, yaw_inertia: float):

@@ -205,6 +205,9 @@ class Scenario:
         ratio = self.output_dt / self.dt
         if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
             raise ParameterError("output_dt", self.output_dt, f"must be a multiple of dt = {self.dt} [s]")
+        steps = self.duration / self.dt
+        if abs(steps - round(steps)) > 1e-9 * max(steps, 1.0):
+            raise ParameterError("duration", self.duration, f"must be a multiple of dt = {self.dt} [s]")
         known = set(self.robot.arm_names)
         for arm, traj in self.maneuver.arms.items():
             if arm not in known:

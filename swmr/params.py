@@ -275,8 +275,10 @@ class ArmParams:
         link_coms: CM of each link relative to its joint, link frame, [m]; None
             puts it at the middle of the link.
         home: Joint values of the home posture, [rad] or [m].
-        mount_rpy: Orientation of the mount frame relative to the base frame
-            (roll, pitch, yaw about fixed x, y, z), [rad].
+        mount_rpy: Orientation of the mount frame relative to the base frame, in
+            the URDF's convention: roll, pitch, yaw about the fixed x, y, z axes,
+            i.e. ``R = Rz(yaw) Ry(pitch) Rx(roll)`` -- not the paper's
+            ``Rx Ry Rz`` used for the base's roll/pitch/yaw columns, [rad].
     """
 
     name: str

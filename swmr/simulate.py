@@ -20,7 +20,7 @@ import pandas as pd
 import pinocchio as pin
 
 from swmr.dynamics import Evaluation, RobotDynamics
-from swmr.errors import SimulationDiverged, StepTooLarge
+from swmr.errors import ParameterError, SimulationDiverged, StepTooLarge, SwmrError
 from swmr.frames import base_rotation, euler_xyz, rotation_from_euler_xyz
 from swmr.maneuver import Scenario
 from swmr.model import Robot, build_robot
@@ -257,6 +257,24 @@ def _first_bad(dyn: RobotDynamics, q: np.ndarray, v: np.ndarray) -> str | None:
     return None
 
 
+def _checked_state(robot: Robot, q, v) -> tuple[np.ndarray, np.ndarray]:
+    """``(q, v)`` as float arrays, refused unless finite, of the model's sizes, unit quaternion."""
+    model = robot.model
+    q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+    if q.shape != (model.nq,):
+        raise ParameterError("initial_state.q", q.shape, f"must have shape ({model.nq},)")
+    if v.shape != (model.nv,):
+        raise ParameterError("initial_state.v", v.shape, f"must have shape ({model.nv},)")
+    for name, x in (("q", q), ("v", v)):
+        bad = np.flatnonzero(~np.isfinite(x))
+        if bad.size:
+            raise ParameterError(f"initial_state.{name}[{bad[0]}]", x[bad[0]], "must be finite")
+    norm = float(np.linalg.norm(q[3:7]))
+    if abs(norm - 1.0) > 1e-9:
+        raise ParameterError("initial_state.q[3:7]", norm, "(the base quaternion's norm) must be 1")
+    return q, v
+
+
 def simulate(
     scenario: Scenario | None = None,
     *,
@@ -283,15 +301,15 @@ def simulate(
     """
     scenario = scenario if scenario is not None else Scenario.paper()
     changes = {k: v for k, v in (("duration", duration), ("dt", dt)) if v is not None}
-    if "dt" in changes and "output_dt" not in changes:
-        ratio = max(1, round(scenario.output_dt / changes["dt"]))
-        changes["output_dt"] = ratio * changes["dt"]
-    scenario = scenario.replace(**changes) if changes else scenario
-    check_step(scenario.robot, scenario.dt)
+    check_step(scenario.robot, changes.get("dt", scenario.dt))
+    scenario = scenario.replace(**changes) if changes else scenario  # validates dt, output_dt, duration
     robot = robot if robot is not None else build_robot(scenario.robot)
     dyn = RobotDynamics(robot, scenario)
     integ = Integrator(dyn)
-    q, v = initial_state if initial_state is not None else static_equilibrium(dyn, 0.0)
+    if initial_state is not None:
+        q, v = _checked_state(robot, *initial_state)
+    else:
+        q, v = static_equilibrium(dyn, 0.0)
     q, v = np.array(q, dtype=float), np.array(v, dtype=float)
 
     h = scenario.dt
@@ -339,6 +357,15 @@ def simulate(
             q, v = q_new, v_new
             if bar is not None:
                 bar.update(1)
+    except (SwmrError, np.linalg.LinAlgError) as err:
+        if isinstance(err, SimulationDiverged):
+            raise
+        # e.g. the robot drove off a heightmap: stop, keep what was computed, say where
+        partial = rec.result(scenario, info(k, "stopped"))
+        raise SimulationDiverged(
+            f"simulation stopped at t = {k * h:.6g} s: {err}; {len(partial)} samples kept",
+            time=k * h, channel=type(err).__name__, last_good_q=q, last_good_v=v, partial=partial,
+        ) from err
     finally:
         if bar is not None:
             bar.close()

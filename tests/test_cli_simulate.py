@@ -95,3 +95,33 @@ def test_model_command_json():
     data = json.loads(res.output)
     assert data["nq"] == 17 and data["nv"] == 16 and data["total_mass"] == 27_436.0
     assert "susp_FR" in data["joints"] and "armL_q3" in data["joints"]
+
+
+def test_scenario_file_is_kept_and_viewed_with_its_terrain(tmp_path):
+    """`swmr simulate FILE.toml` keeps the file with the results; `swmr view` draws its terrain."""
+    from swmr.cli.view_cmd import result_terrain
+    from swmr.terrain import Bump
+
+    scenario = tmp_path / "bumpy.toml"
+    scenario.write_text('name = "bumpy"\nduration_s = 0.2\n[terrain]\nkind = "bump"\nstart = 5.0\n'
+                        'length = 1.0\nbump_height = 0.1\n')
+    out = tmp_path / "out"
+    res = CliRunner().invoke(main, ["simulate", str(scenario), "--out", str(out), "--no-plot"])
+    assert res.exit_code == 0, res.output
+    assert (out / "scenario.toml").read_text() == scenario.read_text()
+    terrain, where = result_terrain(Result.load(out), None, out)
+    assert isinstance(terrain, Bump) and "scenario.toml" in where
+
+
+def test_parquet_without_pyarrow_is_refused_before_the_run(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "pyarrow", None)  # import pyarrow now raises ImportError
+    res = CliRunner().invoke(main, ["simulate", "--duration", "0.1", "--out", str(tmp_path), "--format", "parquet"])
+    assert res.exit_code != 0 and "needs pyarrow" in res.output
+    assert not (tmp_path / "state.npz").exists()
+
+
+def test_model_command_reads_a_scenario(tmp_path):
+    path = tmp_path / "heavy.toml"
+    path.write_text("[robot.base]\nmass = 20000.0\n")
+    data = json.loads(CliRunner().invoke(main, ["model", str(path), "--json"]).output)
+    assert data["total_mass"] == 29_436.0

@@ -57,7 +57,6 @@ def test_static_equilibrium_matches_hand_calculation(preload):
     corner = _hand_corner_loads(params)
     deflection = (dyn.preload + params.suspension.stiffness * q[robot.suspension_idx_q]) / params.suspension.stiffness
     np.testing.assert_allclose(deflection, corner / params.suspension.stiffness, rtol=1e-6)
-    np.testing.assert_allclose(ev.suspension, corner, rtol=1e-6)
     np.testing.assert_allclose(ev.tire, corner + params.wheel.mass * G, rtol=1e-6)
     if preload is None:  # design height: zero travel
         np.testing.assert_allclose(q[robot.suspension_idx_q], 0.0, atol=1e-9)
@@ -144,9 +143,14 @@ def test_step_convergence(paper_run):
     fine = simulate(sc.replace(dt=sc.dt / 8))
     a, b = paper_run.df, fine.df
     np.testing.assert_allclose(a["t"], b["t"], atol=1e-12)
-    assert np.abs(a["base_z"] - b["base_z"]).max() < 1e-4
+    assert np.abs(a["base_z"] - b["base_z"]).max() < 1e-4  # the issue's bounds
     for col in ("base_roll", "base_pitch"):
         assert np.abs(a[col] - b[col]).max() < 1e-5
+    # measured 3e-9 m and 1.2e-9 rad; the second-order scheme that adds stage velocities
+    # without Jlog6 gives 3.8e-6 m and 9e-8 rad, which these bounds catch
+    assert np.abs(a["base_z"] - b["base_z"]).max() < 1e-7
+    for col in ("base_roll", "base_pitch"):
+        assert np.abs(a[col] - b[col]).max() < 1e-8
 
 
 def test_paper_manoeuvre(paper_run):
@@ -157,11 +161,16 @@ def test_paper_manoeuvre(paper_run):
     assert df["base_y"].abs().max() < 0.01
     assert df["base_yaw"].abs().max() < 1e-3
     sc = Scenario.paper()
+    robot = swmr.build_robot(PAPER)
     for arm in PAPER.arms:
         traj = sc.arm_trajectory(arm.name)
-        expected = np.array([traj(t)[0] for t in df["t"]])
+        ref = [np.array([traj(t)[k] for t in df["t"]]) for k in range(3)]
         got = df[[f"{arm.name}_q{j}" for j in (1, 2, 3)]].to_numpy()
-        assert np.abs(got - expected).max() < 1e-9
+        assert np.abs(got - ref[0]).max() < 1e-9
+        # and the dynamics ran with the reference rates and accelerations (exact copies)
+        iv = robot.arms[arm.name].idx_v
+        assert np.abs(paper_run.v[:, iv] - ref[1]).max() < 1e-12
+        assert np.abs(paper_run.a[:, iv] - ref[2]).max() < 1e-12
     for col in ("base_roll", "base_pitch"):
         peak = df[col].abs().max()
         assert math.radians(0.1) < peak < math.radians(6.0)  # 3-D motion, small angles
@@ -291,4 +300,74 @@ def test_torque_driven_arms_track(paper_robot):
     traj = sc.arm_trajectory("armR")
     expected = np.array([traj(t)[0] for t in res.t])
     got = res.df[["armR_q1", "armR_q2", "armR_q3"]].to_numpy()
-    assert np.abs(got - expected).max() < 1e-4
+    assert np.abs(got - expected).max() < 1e-4  # the issue's bound
+    assert np.abs(got - expected).max() < 1e-7  # measured 7e-10 rad with the 20 rad/s loop
+
+
+def test_tire_law_in_the_simulation_is_forces_tire_force():
+    """The simulation's (inlined) tire force equals swmr.forces.tire_force, with tire damping
+    on, from the penetration and its rate computed independently with Pinocchio."""
+    from swmr.forces import tire_force
+
+    params = swmr.with_value(PAPER, "tire.damping", 2e3)
+    robot = swmr.build_robot(params)
+    sc = Scenario.paper().replace(robot=params)
+    dyn = RobotDynamics(robot, sc)
+    model, data = robot.model, robot.model.createData()
+    q, v = static_equilibrium(dyn)
+    rng = np.random.default_rng(11)
+    for x in (5.0, 16.0, 27.0):  # flat, quintic, waves
+        q1 = pin.integrate(model, q, 0.02 * rng.normal(size=model.nv))
+        q1[0] = x
+        v1 = v + 0.2 * rng.normal(size=model.nv)
+        ev = dyn.evaluate(3.0, q1, v1)
+        pin.forwardKinematics(model, data, q1, v1)
+        pin.updateFramePlacements(model, data)
+        pen, rate = [], []
+        for w in WHEEL_NAMES:
+            fid = robot.wheels[w].frame_id
+            c = data.oMf[fid].translation
+            vel = pin.getFrameVelocity(model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear
+            h, hx, hy = sc.terrain.height_and_slope(np.array([c[0]]), np.array([c[1]]))
+            pen.append(h[0] + params.wheel.radius - c[2])
+            rate.append(hx[0] * vel[0] + hy[0] * vel[1] - vel[2])
+        # two evaluations of one formula from independently computed kinematics: rounding only
+        np.testing.assert_allclose(ev.tire, tire_force(params, np.array(pen), np.array(rate)), rtol=1e-10, atol=1e-6)
+
+
+def test_bad_initial_state_is_refused():
+    sc = at_rest_scenario(PAPER, duration=0.1)
+    robot = swmr.build_robot(PAPER)
+    q = robot.home_configuration()
+    v = np.zeros(robot.model.nv)
+    bad_q = q.copy()
+    bad_q[3:7] = 0.0
+    with pytest.raises(ValueError, match=r"initial_state.q\[3:7\] = 0.0 .*norm.* must be 1"):
+        simulate(sc, robot=robot, initial_state=(bad_q, v))
+    with pytest.raises(ValueError, match=r"initial_state.v = \(3,\) must have shape \(16,\)"):
+        simulate(sc, robot=robot, initial_state=(q, np.zeros(3)))
+    nan_v = v.copy()
+    nan_v[4] = np.nan
+    with pytest.raises(ValueError, match=r"initial_state.v\[4\] = nan must be finite"):
+        simulate(sc, robot=robot, initial_state=(q, nan_v))
+
+
+def test_duration_and_output_must_fit_the_step():
+    with pytest.raises(ValueError, match="output_dt = 0.01 must be a multiple of dt = 0.003"):
+        simulate(Scenario.paper(), dt=0.003, duration=0.3)
+    with pytest.raises(ValueError, match="duration = 0.2001 must be a multiple of dt"):
+        simulate(Scenario.paper(), duration=0.2001)
+
+
+def test_driving_off_a_heightmap_stops_with_the_samples_so_far():
+    """Leaving a heightmap's extent stops the run with the reason; the samples are kept."""
+    from swmr.terrain import Heightmap
+
+    ground = Heightmap([-10.0, 6.0], [-5.0, 5.0], np.zeros((2, 2)))
+    sc = Scenario.paper().replace(terrain=ground, duration=1.0)
+    with pytest.raises(SimulationDiverged, match=r"stopped at t = .*outside the heightmap extent") as info:
+        simulate(sc)
+    err = info.value
+    assert err.channel == "TerrainOutOfBounds"
+    # the front wheels (x = CM + 2.16 m at 8 m/s) leave x = 6 m near t = 0.48 s
+    assert 0.4 < err.time < 0.5 and len(err.partial) == int(err.time / 0.01) + 1

@@ -57,16 +57,26 @@ def _text(summary: dict) -> str:
 
 
 @click.command("model")
+@click.argument("scenario_file", required=False, type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @click.option("--urdf", "urdf_path", type=click.Path(dir_okay=False, path_type=Path),
               help="Write the robot's URDF to this file.")
-def model_cmd(as_json: bool, urdf_path: Path | None) -> None:
-    """Summarize the paper robot's model (DOF, masses, joints, frames)."""
+def model_cmd(scenario_file: Path | None, as_json: bool, urdf_path: Path | None) -> None:
+    """Summarize the robot of SCENARIO_FILE (default: the paper's): DOF, masses, joints, frames."""
     from swmr import PAPER, build_robot, write_urdf
+    from swmr.errors import SwmrError
 
-    robot = build_robot(PAPER)
+    params = PAPER
+    if scenario_file is not None:
+        from swmr.scenario_file import load_scenario
+
+        try:
+            params = load_scenario(scenario_file).robot
+        except SwmrError as err:
+            raise click.ClickException(str(err)) from None
+    robot = build_robot(params)
     if urdf_path is not None:
-        write_urdf(PAPER, urdf_path)
+        write_urdf(params, urdf_path)
         click.echo(f"wrote {urdf_path}", err=True)
     summary = model_summary(robot)
     click.echo(json.dumps(summary, indent=2) if as_json else _text(summary))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import sys
 from pathlib import Path
 
@@ -62,23 +63,35 @@ def simulate_cmd(scenario_file, duration, dt, out_dir, fmt, no_plot, view):
     except SwmrError as err:
         raise click.ClickException(str(err)) from None
     out_dir = out_dir or Path("results") / scenario.name
+    if fmt == "parquet":
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise click.ClickException("--format parquet needs pyarrow: pip install 'swmr[parquet]'") from None
     try:
         result = simulate(scenario, duration=duration, dt=dt, progress=sys.stderr.isatty())
     except SimulationDiverged as err:
         if err.partial is not None and len(err.partial):
             err.partial.save(out_dir, format=fmt)
+            if scenario_file is not None:
+                shutil.copyfile(scenario_file, out_dir / "scenario.toml")
             click.echo(f"saved the {len(err.partial)} samples before the divergence in {out_dir}/", err=True)
         raise click.ClickException(str(err)) from None
     except SwmrError as err:
         raise click.ClickException(str(err)) from None
     result.save(out_dir, format=fmt)
+    if scenario_file is not None:  # keep the scenario with its results (swmr view reads its terrain)
+        shutil.copyfile(scenario_file, out_dir / "scenario.toml")
     if not no_plot:
         from swmr.plots import plot_responses, plot_terrain
 
         plot_responses(result.df, out_dir, result.params.arm_names)
         ys = {w: result.params.wheel.position(w)[1] for w in ("FR", "FL")}
         x0, x1 = float(result.df["base_x"].iloc[0]) - 5, float(result.df["base_x"].iloc[-1]) + 5
-        plot_terrain(scenario.terrain, {"right": ys["FR"], "left": ys["FL"]}, (x0, x1), out_dir / "terrain.png")
+        try:
+            plot_terrain(scenario.terrain, {"right": ys["FR"], "left": ys["FL"]}, (x0, x1), out_dir / "terrain.png")
+        except SwmrError as err:  # e.g. a heightmap smaller than the plotted range
+            click.echo(f"terrain figure skipped: {err}", err=True)
     click.echo(_summary_text(result, out_dir))
     if view:
         from swmr.cli.view_cmd import play_result  # provided by the viewer module

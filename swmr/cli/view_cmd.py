@@ -4,8 +4,9 @@ The terrain: a result folder (``robot.json``, ``state.npz``, ``timeseries.csv``,
 ``summary.json``) does not store its terrain. ``swmr view`` takes, in order:
 
 1. the terrain of ``--scenario FILE.toml`` when given;
-2. the paper's terrain when ``summary.json`` names the scenario ``paper``;
-3. else a heightmap rebuilt from the recorded ground height under each wheel
+2. the terrain of ``RESULT_DIR/scenario.toml`` (``swmr simulate FILE.toml`` keeps a copy there);
+3. the paper's terrain when ``summary.json`` names the scenario ``paper``;
+4. else a heightmap rebuilt from the recorded ground height under each wheel
    (the ``terrain_<W>`` columns, :func:`swmr.viz.heightmap_from_result`):
    exact under the wheels, interpolated between and across the tracks.
 """
@@ -18,8 +19,10 @@ from pathlib import Path
 import click
 
 
-def result_terrain(result, scenario_file: Path | None = None):
+def result_terrain(result, scenario_file: Path | None = None, result_dir: Path | None = None):
     """The terrain to draw under ``result`` and a few words on where it came from."""
+    if scenario_file is None and result_dir is not None and (Path(result_dir) / "scenario.toml").exists():
+        scenario_file = Path(result_dir) / "scenario.toml"
     if scenario_file is not None:
         from swmr.scenario_file import load_scenario
 
@@ -88,7 +91,7 @@ def view_cmd(result_dir: Path, html_path: Path | None, scenario_file: Path | Non
 
     try:
         result = Result.load(result_dir)
-        terrain, where = result_terrain(result, scenario_file)
+        terrain, where = result_terrain(result, scenario_file, result_dir)
     except (SwmrError, FileNotFoundError, KeyError) as err:
         raise click.ClickException(f"cannot read the result in {result_dir}: {err}") from None
     click.echo(f"{result_dir}: scenario {result.scenario_name}, {len(result)} samples, "
