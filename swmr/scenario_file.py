@@ -1,18 +1,21 @@
 """Scenarios from TOML files (see ``scenarios/paper.toml``).
 
 Angles are in degrees and times in seconds at this edge, with the unit in the
-key name (``positions_deg``, ``times_s``). Unknown keys and values of the
-wrong type raise :class:`swmr.errors.ParameterError` naming the key and its
-line in the file.
+key name (``positions_deg``, ``times_s``). Unknown keys, values of the wrong
+TOML type (a string or a boolean where a number belongs, a number where a
+boolean belongs) and values the parameters refuse raise
+:class:`swmr.errors.ParameterError` naming the file, the line and the key path
+of the file, e.g. ``s.toml:27: terrain.left.wavelength = -16.0 must be > 0 [m]``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -22,7 +25,7 @@ else:  # pragma: no cover
 from swmr.errors import ParameterError
 from swmr.forces import CourseKeeperParams
 from swmr.maneuver import Maneuver, QuinticTrajectory, Scenario, SpeedProfile
-from swmr.params import PAPER, RobotParams
+from swmr.params import PAPER, JointType, RobotParams
 from swmr.params_io import params_from_dict
 from swmr.terrain import Bump, Flat, Heightmap, PaperTerrain, TrackProfile
 
@@ -33,21 +36,91 @@ _TERRAIN = {
     "bump": {"kind", "start", "length", "bump_height", "y_min", "y_max"},
     "heightmap": {"kind", "file"},
 }
+_TRACK = ("rise", "flat_end", "quintic_length", "wavelength")
+_SCENARIO_KEYS = {"duration": "duration_s", "dt": "dt_s", "output_dt": "output_dt_s"}
+"""Scenario field -> TOML key, to name the key of the file in errors."""
+_SPEED_KEYS = {"speed.times": "speed.times_s", "speed.speeds": "speed.speeds_m_s"}
+
+_KEY_PART = r"""(?:[A-Za-z0-9_-]+|"[^"]*"|'[^']*')"""
+_DOTTED = rf"{_KEY_PART}(?:\s*\.\s*{_KEY_PART})*"
+_HEADER = re.compile(rf"^\s*(\[\[?)\s*({_DOTTED})\s*\]\]?\s*(?:#.*)?$")
+_KEY_LINE = re.compile(rf"^\s*({_DOTTED})\s*=(.*)$")
+_STRING = re.compile(r'"(?:\\.|[^"\\])*"|\'[^\']*\'')
+
+
+def _key_parts(dotted: str) -> list[str]:
+    return [p.strip("\"'") for p in re.findall(_KEY_PART, dotted)]
+
+
+def _open_brackets(value: str) -> int:
+    """Net count of ``[``/``{`` left open by a (part of a) value, strings and comment removed."""
+    value = _STRING.sub('""', value).split("#", 1)[0]
+    return value.count("[") + value.count("{") - value.count("]") - value.count("}")
+
+
+def _parent(key: str) -> str:
+    """``a.b[2]`` -> ``a.b`` -> ``a`` -> ``""``."""
+    return re.sub(r"(\[\d+\]|\.?[^.\[\]]+)$", "", key)
 
 
 class _Doc:
-    """The file's text, to name the line of a key in error messages."""
+    """The file's text, to name the line of a key in error messages.
+
+    Indexes every key by its full path (``terrain.left.rise``, ``arms[1].times_s``):
+    table headers set the path of the keys below them, and each ``[[arms]]``
+    starts the next element of the array of tables.
+    """
 
     def __init__(self, path: Path, text: str):
         self.path = path
         self.lines = text.splitlines()
+        self.index: dict[str, int] = {}
+        table: list[str] = []
+        arrays: dict[str, int] = {}  # array-of-tables path -> index of its last element
+        depth, in_string = 0, None
+        for n, line in enumerate(self.lines, start=1):
+            if in_string is not None:  # inside a multi-line string
+                if line.count(in_string) % 2 == 1:
+                    in_string = None
+                continue
+            if depth > 0:  # inside a multi-line array or inline table
+                depth += _open_brackets(line)
+                continue
+            header = _HEADER.match(line)
+            if header:
+                table = []
+                parts = _key_parts(header.group(2))
+                for k, part in enumerate(parts):
+                    table.append(part)
+                    plain = ".".join(table)
+                    if header.group(1) == "[[" and k == len(parts) - 1:
+                        arrays[plain] = arrays.get(plain, -1) + 1
+                    if plain in arrays:
+                        table[-1] = f"{part}[{arrays[plain]}]"
+                    self._add(table, n)
+                continue
+            key = _KEY_LINE.match(line)
+            if key:
+                value = key.group(2)
+                for quotes in ('"""', "'''"):
+                    if value.count(quotes) % 2 == 1:
+                        in_string = quotes
+                if in_string is None:
+                    depth = _open_brackets(value)
+                self._add(table + _key_parts(key.group(1)), n)
+
+    def _add(self, path: list[str], n: int) -> None:
+        for k in range(1, len(path) + 1):
+            key = ".".join(path[:k])
+            self.index.setdefault(key, n)
+            self.index.setdefault(re.sub(r"\[\d+\]$", "", key), n)
 
     def line(self, key: str) -> int | None:
-        leaf = key.split(".")[-1].split("[")[0]
-        pattern = re.compile(rf"^\s*(\[\[?\s*)?[\w.\"]*\b{re.escape(leaf)}\b\s*(=|\]|\.)")
-        for n, text in enumerate(self.lines, start=1):
-            if pattern.match(text):
-                return n
+        """Line of ``key`` (a full path), else of the nearest enclosing key or table given."""
+        while key:
+            if key in self.index:
+                return self.index[key]
+            key = _parent(key)
         return None
 
     def error(self, key: str, value: Any, requirement: str) -> ParameterError:
@@ -55,28 +128,62 @@ class _Doc:
         where = f"{self.path.name}:{line}: {key}" if line else f"{self.path.name}: {key}"
         return ParameterError(where, value, requirement)
 
+    def build(self, where: str, make: Callable[[], Any], keys: dict[str, str] | None = None):
+        """``make()``, its ParameterError re-raised at ``where.<field>`` (fields renamed by ``keys``)."""
+        try:
+            return make()
+        except ParameterError as err:
+            field = (keys or {}).get(err.field, err.field)
+            raise self.error(f"{where}.{field}" if where else field, err.value, err.requirement) from None
+
+
+def _path(where: str, key: str) -> str:
+    return f"{where}.{key}" if where else key
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
 
 def _check_keys(doc: _Doc, table: Any, allowed: set[str], where: str) -> dict:
     if not isinstance(table, dict):
         raise doc.error(where, table, "must be a table")
     for key in table:
         if key not in allowed:
-            raise doc.error(f"{where}.{key}" if where else key, table[key], f"is not a known key; known: {sorted(allowed)}")
+            raise doc.error(_path(where, key), table[key], f"is not a known key; known: {sorted(allowed)}")
     return table
 
 
 def _number(doc: _Doc, table: dict, key: str, where: str, default: float | None = None) -> float:
     if key not in table:
         if default is None:
-            raise doc.error(f"{where}.{key}" if where else key, None, "is required")
+            raise doc.error(_path(where, key), None, "is required")
         return default
     value = table[key]
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise doc.error(f"{where}.{key}" if where else key, value, "must be a finite number")
+    if not _is_number(value):
+        raise doc.error(_path(where, key), value, "must be a finite number")
     return float(value)
 
 
-def _terrain(doc: _Doc, data: dict, base_dir: Path):
+def _numbers(doc: _Doc, table: dict, key: str, where: str, default: tuple[float, ...], unit: str) -> tuple[float, ...]:
+    if key not in table:
+        return default
+    value = table[key]
+    if not isinstance(value, list) or not all(_is_number(x) for x in value):
+        raise doc.error(_path(where, key), value, f"must be an array of finite numbers {unit}")
+    return tuple(float(x) for x in value)
+
+
+def _boolean(doc: _Doc, table: dict, key: str, where: str, default: bool) -> bool:
+    value = table.get(key, default)
+    if not isinstance(value, bool):
+        raise doc.error(_path(where, key), value, "must be true or false")
+    return value
+
+
+def _terrain(doc: _Doc, data: Any, base_dir: Path):
+    if not isinstance(data, dict):
+        raise doc.error("terrain", data, "must be a table")
     kind = data.get("kind", "paper")
     if kind not in _TERRAIN:
         raise doc.error("terrain.kind", kind, f"must be one of {sorted(_TERRAIN)}")
@@ -85,48 +192,83 @@ def _terrain(doc: _Doc, data: dict, base_dir: Path):
         return Flat(_number(doc, data, "level", "terrain", 0.0))
     if kind == "bump":
         fields = {k: _number(doc, data, k, "terrain") for k in data if k != "kind"}
-        return Bump(**fields)
+        return doc.build("terrain", lambda: Bump(**fields))
     if kind == "heightmap":
-        file = data.get("file")
-        if not isinstance(file, str):
-            raise doc.error("terrain.file", file, "must be a path to a .csv, .npy or .npz file")
-        path = Path(file) if Path(file).is_absolute() else base_dir / file
-        return Heightmap.load(path)
+        return _heightmap(doc, data.get("file"), base_dir)
     sides = {}
     for side, default in (("right", TrackProfile(0.24)), ("left", TrackProfile(0.16))):
-        table = _check_keys(doc, data.get(side, {}), {"rise", "flat_end", "quintic_length", "wavelength"}, f"terrain.{side}")
-        sides[side] = TrackProfile(**{
-            k: _number(doc, table, k, f"terrain.{side}", getattr(default, k))
-            for k in ("rise", "flat_end", "quintic_length", "wavelength")
-        })
-    return PaperTerrain(sides["right"], sides["left"], _number(doc, data, "blend", "terrain", 2.0))
+        where = f"terrain.{side}"
+        table = _check_keys(doc, data.get(side, {}), set(_TRACK), where)
+        values = {k: _number(doc, table, k, where, getattr(default, k)) for k in _TRACK}
+        sides[side] = doc.build(where, lambda: TrackProfile(**values))
+    blend = _number(doc, data, "blend", "terrain", 2.0)
+    return doc.build("terrain", lambda: PaperTerrain(sides["right"], sides["left"], blend))
 
 
-def _arms(doc: _Doc, data: Any, robot: RobotParams) -> dict[str, QuinticTrajectory]:
+def _heightmap(doc: _Doc, file: Any, base_dir: Path) -> Heightmap:
+    if not isinstance(file, str):
+        raise doc.error("terrain.file", file, "must be a path to a .csv or .npz file")
+    path = Path(file) if Path(file).is_absolute() else base_dir / file
+    if not path.is_file():
+        raise doc.error("terrain.file", file, f"names no file: {path} does not exist")
+    try:
+        return Heightmap.load(path)
+    except (ParameterError, OSError) as err:
+        raise doc.error("terrain.file", file, f"is not a valid heightmap: {err}") from None
+
+
+def _arms(doc: _Doc, data: Any, robot: RobotParams) -> tuple[dict[str, QuinticTrajectory], dict[str, str]]:
+    """Trajectories by arm name, and the key path of each one's positions (for later errors)."""
     if not isinstance(data, list):
         raise doc.error("arms", data, "must be an array of tables [[arms]]")
-    out = {}
+    out, keys = {}, {}
     for i, table in enumerate(data):
         where = f"arms[{i}]"
         _check_keys(doc, table, {"name", "times_s", "positions_deg", "positions"}, where)
         name = table.get("name")
         if name not in robot.arm_names:
             raise doc.error(f"{where}.name", name, f"must name an arm of the robot {list(robot.arm_names)}")
+        if name in keys:
+            raise doc.error(f"{where}.name", name, f"is given twice (also {keys[name].split('.')[0]})")
         times = table.get("times_s")
-        if not isinstance(times, list) or not all(isinstance(t, (int, float)) and not isinstance(t, bool) for t in times):
-            raise doc.error(f"{where}.times_s", times, "must be an array of numbers [s]")
+        if not isinstance(times, list) or not all(_is_number(t) for t in times):
+            raise doc.error(f"{where}.times_s", times, "must be an array of finite numbers [s]")
         if ("positions_deg" in table) == ("positions" in table):
             raise doc.error(f"{where}.positions_deg", None, "give exactly one of positions_deg (revolute) or positions (SI)")
         key = "positions_deg" if "positions_deg" in table else "positions"
         rows = table[key]
         if not isinstance(rows, list) or not all(isinstance(r, list) for r in rows):
             raise doc.error(f"{where}.{key}", rows, "must be an array of arrays (one per time)")
+        arm = robot.arm(name)
+        for r, row in enumerate(rows):
+            if not all(_is_number(x) for x in row):
+                raise doc.error(f"{where}.{key}[{r}]", row, "must be an array of finite numbers")
+            if len(row) != arm.n_joints:
+                raise doc.error(f"{where}.{key}[{r}]", row, f"must have {arm.n_joints} values (one per joint of {name})")
+        prismatic = [j + 1 for j, t in enumerate(arm.joint_types) if t is JointType.PRISMATIC]
+        if key == "positions_deg" and prismatic:
+            raise doc.error(
+                f"{where}.positions_deg", rows,
+                f"cannot be used for arm {name!r}: its joint(s) {prismatic} are prismatic; "
+                "use positions in SI units ([rad] for revolute, [m] for prismatic joints)",
+            )
         scale = math.pi / 180.0 if key == "positions_deg" else 1.0
-        try:
-            out[name] = QuinticTrajectory(tuple(times), tuple(tuple(scale * float(x) for x in r) for r in rows))
-        except (TypeError, ValueError) as err:
-            raise doc.error(f"{where}.{key}", rows, f"is invalid ({err})") from None
-    return out
+        positions = tuple(tuple(scale * float(x) for x in r) for r in rows)
+        out[name] = doc.build(where, lambda: QuinticTrajectory(tuple(times), positions), {"times": "times_s", "positions": key})
+        keys[name] = f"{where}.{key}"
+    return out, keys
+
+
+def _robot(doc: _Doc, data: Any) -> RobotParams:
+    if data == "paper":
+        return PAPER
+    if not isinstance(data, dict):
+        raise doc.error("robot", data, "must be \"paper\" or a table of overrides")
+    try:
+        return params_from_dict(data, base=PAPER)
+    except ParameterError as err:
+        field = err.field if err.field.startswith("robot.") else f"robot.{err.field}"
+        raise doc.error(field, err.value, err.requirement) from None
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -134,6 +276,7 @@ def load_scenario(path: str | Path) -> Scenario:
 
     Raises:
         ParameterError: Naming the key (and its line) of an unknown key or a bad value.
+        FileNotFoundError: If ``path`` does not exist.
     """
     path = Path(path)
     text = path.read_text()
@@ -143,48 +286,39 @@ def load_scenario(path: str | Path) -> Scenario:
     except tomllib.TOMLDecodeError as err:
         raise ParameterError(path.name, "TOML", f"is not valid TOML: {err}") from None
     _check_keys(doc, data, _TOP, "")
-    robot_data = data.get("robot", "paper")
-    if robot_data == "paper":
-        robot = PAPER
-    elif isinstance(robot_data, dict):
-        try:
-            robot = params_from_dict(robot_data, base=PAPER)
-        except ParameterError as err:
-            raise doc.error(f"robot.{err.field}", err.value, err.requirement) from None
-    else:
-        raise doc.error("robot", robot_data, "must be \"paper\" or a table of overrides")
+    robot = _robot(doc, data.get("robot", "paper"))
     terrain = _terrain(doc, data.get("terrain", {"kind": "paper"}), path.parent)
+
     speed_table = _check_keys(doc, data.get("speed", {}), {"times_s", "speeds_m_s", "start_x"}, "speed")
-    try:
-        speed = SpeedProfile(
-            times=tuple(speed_table.get("times_s", [0.0])),
-            speeds=tuple(speed_table.get("speeds_m_s", [8.0])),
-            start_x=_number(doc, speed_table, "start_x", "speed", 0.0),
-        )
-    except (ParameterError, TypeError) as err:
-        raise doc.error("speed", speed_table, f"is invalid ({err})") from None
-    keeper_table = _check_keys(doc, data.get("keeper", {}), {f.name for f in CourseKeeperParams.__dataclass_fields__.values()}, "keeper")
-    try:
-        keeper = CourseKeeperParams(**keeper_table)
-    except ParameterError as err:
-        raise doc.error(f"keeper.{err.field}", err.value, err.requirement) from None
-    arms = _arms(doc, data.get("arms", []), robot)
-    prescribed = data.get("prescribed_arms", True)
-    if not isinstance(prescribed, bool):
-        raise doc.error("prescribed_arms", prescribed, "must be true or false")
+    times = _numbers(doc, speed_table, "times_s", "speed", (0.0,), "[s]")
+    speeds = _numbers(doc, speed_table, "speeds_m_s", "speed", (8.0,), "[m/s]")
+    start_x = _number(doc, speed_table, "start_x", "speed", 0.0)
+    speed = doc.build("", lambda: SpeedProfile(times=times, speeds=speeds, start_x=start_x), _SPEED_KEYS)
+
+    keeper_table = _check_keys(doc, data.get("keeper", {}), {f.name for f in dataclasses.fields(CourseKeeperParams)}, "keeper")
+    gains = {}
+    for f in dataclasses.fields(CourseKeeperParams):
+        if f.name in keeper_table:
+            read = _boolean if isinstance(f.default, bool) else _number
+            gains[f.name] = read(doc, keeper_table, f.name, "keeper", f.default)
+    keeper = doc.build("keeper", lambda: CourseKeeperParams(**gains))
+
+    arms, arm_keys = _arms(doc, data.get("arms", []), robot)
+    prescribed = _boolean(doc, data, "prescribed_arms", "", True)
     name = data.get("name", path.stem)
     if not isinstance(name, str):
         raise doc.error("name", name, "must be a string")
-    try:
-        return Scenario(
-            name=name,
-            robot=robot,
-            terrain=terrain,
-            maneuver=Maneuver(arms=arms, speed=speed, keeper=keeper),
-            duration=_number(doc, data, "duration_s", "", 8.0),
-            dt=_number(doc, data, "dt_s", "", Scenario.dt),
-            output_dt=_number(doc, data, "output_dt_s", "", Scenario.output_dt),
-            prescribed_arms=prescribed,
-        )
-    except ParameterError as err:
-        raise doc.error(err.field, err.value, err.requirement) from None
+    times = {key: _number(doc, data, key, "", default) for key, default in (
+        ("duration_s", 8.0), ("dt_s", Scenario.dt), ("output_dt_s", Scenario.output_dt),
+    )}
+    keys = dict(_SCENARIO_KEYS, **{f"maneuver.arms.{arm}": key for arm, key in arm_keys.items()})
+    return doc.build("", lambda: Scenario(
+        name=name,
+        robot=robot,
+        terrain=terrain,
+        maneuver=Maneuver(arms=arms, speed=speed, keeper=keeper),
+        duration=times["duration_s"],
+        dt=times["dt_s"],
+        output_dt=times["output_dt_s"],
+        prescribed_arms=prescribed,
+    ), keys)
