@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import csv
 import math
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol, runtime_checkable
@@ -287,18 +288,48 @@ class Heightmap(_Surface):
 
     @classmethod
     def load(cls, path: str | Path) -> "Heightmap":
-        """Read a heightmap from ``.npz`` (arrays x, y, z), ``.npy`` (a dict of them)
-        or ``.csv`` (columns x, y, z, one row per grid point, a full grid)."""
+        """Read a heightmap from a ``.npz`` file (arrays ``x``, ``y``, ``z``, as written by
+        ``numpy.savez(path, x=x, y=y, z=z)``) or a ``.csv`` file (columns x, y, z, one row
+        per grid point, a full grid).
+
+        Nothing is unpickled: a data file cannot run code. ``.npy`` files (one array, or a
+        pickled dict of them) are refused; save the three arrays to a ``.npz`` instead.
+
+        Raises:
+            ParameterError: On another suffix, a file numpy cannot read without
+                pickle, missing arrays or columns, or bad values (see the class).
+            FileNotFoundError: If ``path`` does not exist.
+        """
         path = Path(path)
-        if path.suffix == ".npz":
-            with np.load(path) as data:
-                return cls(data["x"], data["y"], data["z"], source=path.name)
-        if path.suffix == ".npy":
-            data = np.load(path, allow_pickle=True).item()
-            return cls(data["x"], data["y"], data["z"], source=path.name)
-        if path.suffix == ".csv":
+        suffix = path.suffix.lower()
+        if suffix == ".npz":
+            return cls._from_npz(path)
+        if suffix == ".npy":
+            raise ParameterError(
+                path.name, ".npy",
+                "is not read (a .npy holds one array, or a pickle that could run code); "
+                "save the grid with numpy.savez(path, x=x, y=y, z=z) and load the .npz",
+            )
+        if suffix == ".csv":
             return cls._from_csv(path)
-        raise ParameterError(str(path), path.suffix, "must be a .csv, .npy or .npz file")
+        raise ParameterError(str(path), path.suffix, "must be a .csv or .npz file")
+
+    @classmethod
+    def _from_npz(cls, path: Path) -> "Heightmap":
+        try:
+            data = np.load(path, allow_pickle=False)
+            arrays = None
+            if hasattr(data, "files"):  # an archive, not a single array
+                with data:
+                    arrays = {name: data[name] for name in data.files}
+        except (ValueError, zipfile.BadZipFile) as err:  # e.g. pickled content
+            raise ParameterError(path.name, "npz", f"cannot be read without pickle ({err})") from None
+        if arrays is None:
+            raise ParameterError(path.name, data.shape, "is a single array, not an .npz archive of arrays x, y, z")
+        missing = sorted({"x", "y", "z"} - set(arrays))
+        if missing:
+            raise ParameterError(path.name, sorted(arrays), f"must hold arrays x, y, z (missing {missing})")
+        return cls(arrays["x"], arrays["y"], arrays["z"], source=path.name)
 
     @classmethod
     def _from_csv(cls, path: Path) -> "Heightmap":

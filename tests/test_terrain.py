@@ -107,3 +107,27 @@ def test_bad_profiles_are_refused():
         TrackProfile(float("nan"))
     with pytest.raises(ParameterError, match="length"):
         Bump(length=-1.0)
+
+
+def test_heightmap_files_are_never_unpickled(tmp_path):
+    """A data file cannot run code: .npy (pickled dict) is refused with a pointer to .npz, and an
+    .npz holding an object array is refused instead of unpickled."""
+    grid = {"x": np.array([0.0, 1.0]), "y": np.array([0.0, 1.0]), "z": np.zeros((2, 2))}
+    np.save(tmp_path / "g.npy", np.array(grid, dtype=object), allow_pickle=True)
+    with pytest.raises(ParameterError, match=r"g.npy = '.npy' is not read .*numpy.savez\(path, x=x, y=y, z=z\)"):
+        Heightmap.load(tmp_path / "g.npy")
+    np.savez(tmp_path / "obj.npz", x=grid["x"], y=grid["y"], z=np.array([grid["z"], None], dtype=object))
+    with pytest.raises(ParameterError, match=r"obj.npz = 'npz' cannot be read without pickle"):
+        Heightmap.load(tmp_path / "obj.npz")
+    np.savez(tmp_path / "xy.npz", x=grid["x"], y=grid["y"])
+    with pytest.raises(ParameterError, match=r"xy.npz = \['x', 'y'\] must hold arrays x, y, z \(missing \['z'\]\)"):
+        Heightmap.load(tmp_path / "xy.npz")
+    (tmp_path / "junk.npz").write_bytes(b"not an archive")
+    with pytest.raises(ParameterError, match=r"junk.npz = 'npz' cannot be read"):
+        Heightmap.load(tmp_path / "junk.npz")
+    with (tmp_path / "single.npz").open("wb") as fh:  # an .npy under the name .npz
+        np.save(fh, grid["z"])
+    with pytest.raises(ParameterError, match=r"is a single array"):
+        Heightmap.load(tmp_path / "single.npz")
+    with pytest.raises(FileNotFoundError):
+        Heightmap.load(tmp_path / "missing.npz")
