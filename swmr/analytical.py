@@ -62,6 +62,7 @@ import pandas as pd
 
 from swmr.arm_geometry import arm_geometry_from_params
 from swmr.closed_form import ArmMotion, BaseMotion, arm_kinematics, arm_wrenches
+from swmr.errors import SimulationDiverged, SwmrError
 from swmr.forces import CourseKeeper, suspension_preload, tire_force
 from swmr.frames import a_from_nudot, rotation_from_euler_xyz
 from swmr.maneuver import Scenario
@@ -69,6 +70,26 @@ from swmr.params import WHEEL_NAMES, RobotParams
 from swmr.result import Result
 
 _E3 = np.array([0.0, 0.0, 1.0])
+
+STATE_NAMES = (
+    ("base_x", "base_y", "base_z", "base_roll", "base_pitch", "base_yaw")
+    + ("base_vx", "base_vy", "base_vz", "base_roll_rate", "base_pitch_rate", "base_yaw_rate")
+    + tuple(f"wheel_z_{w}" for w in WHEEL_NAMES)
+    + tuple(f"wheel_vz_{w}" for w in WHEEL_NAMES)
+)
+"""Names of the 20 entries of model B's state ``y``, [m, rad, m/s, rad/s]."""
+
+
+class EquilibriumNotFound(SwmrError, RuntimeError):
+    """Newton's method found no static equilibrium of model B (e.g. no ground contact).
+
+    Attributes:
+        residual: Largest remaining acceleration at the last iterate, [m/s^2 or rad/s^2].
+    """
+
+    def __init__(self, message: str, *, residual: float):
+        super().__init__(message)
+        self.residual = residual
 
 
 def small_angle_rotation(phi: float, theta: float, psi: float) -> np.ndarray:
@@ -272,15 +293,29 @@ class AnalyticalModel:
 
     # --- initial state ------------------------------------------------------------------------
 
-    def equilibrium(self, t: float = 0.0, *, tol: float = 1e-10) -> np.ndarray:
+    def equilibrium(self, t: float = 0.0, *, tol: float = 1e-10, max_iterations: int = 30) -> np.ndarray:
         """B's own static equilibrium at ``t`` (moving at the reference speed): Z, roll,
-        pitch and the wheel heights such that their accelerations vanish (Newton)."""
+        pitch and the wheel heights such that their accelerations vanish (Newton).
+
+        Args:
+            t: Time [s] of the reference position and speed.
+            tol: Largest accepted remaining acceleration, [m/s^2 or rad/s^2].
+            max_iterations: Newton steps before giving up.
+
+        Returns:
+            The state ``y``, shape ``(20,)`` (see :data:`STATE_NAMES`).
+
+        Raises:
+            EquilibriumNotFound: If the accelerations do not fall below ``tol`` (the
+                message gives the residual and the offending state entry).
+        """
         x_ref, v_ref, _ = self.speed(t)
         p = self.params
         ground = float(np.mean(self.terrain.height(x_ref + self.r_w[:, 0], self.r_w[:, 1])))
         sink = p.total_mass * p.gravity / (4 * p.tire.stiffness)
         z0 = ground + p.wheel.radius - float(np.mean(self.r_w[:, 2])) - sink
         u = np.concatenate([[z0, 0.0, 0.0], z0 + self.r_w[:, 2]])
+        names = ("base_vz", "base_roll_rate", "base_pitch_rate") + tuple(f"wheel_vz_{w}" for w in WHEEL_NAMES)
 
         def state(u):
             y = np.zeros(20)
@@ -293,18 +328,35 @@ class AnalyticalModel:
             dy = self.evaluate(t, state(u))
             return np.concatenate([dy[8:11], dy[16:20]])
 
-        for _ in range(30):
-            r = residual(u)
+        def fail(r, why):
+            worst = int(np.argmax(np.where(np.isfinite(r), np.abs(r), np.inf)))
+            return EquilibriumNotFound(
+                f"model B's static equilibrium at t = {t:g} s {why}: residual {np.max(np.abs(r)):.3g} "
+                f"(largest in the derivative of {names[worst]}: {r[worst]:.3g}), tolerance {tol:g}; "
+                f"last iterate base z = {u[0]:.6g} m, ground under the base {ground:.6g} m",
+                residual=float(np.max(np.abs(r))),
+            )
+
+        r = residual(u)
+        for _ in range(max_iterations):
+            if not np.all(np.isfinite(r)):
+                raise fail(r, "gives non-finite accelerations")
+            if np.max(np.abs(r)) < tol:
+                return state(u)
             J = np.empty((7, 7))
             for k in range(7):
                 du = np.zeros(7)
                 du[k] = 1e-7
                 J[:, k] = (residual(u + du) - residual(u - du)) / 2e-7
-            step = np.linalg.solve(J, -r)
+            try:
+                step = np.linalg.solve(J, -r)
+            except np.linalg.LinAlgError:
+                raise fail(r, "has a singular Jacobian (a wheel without ground or suspension?)") from None
             u = u + step
-            if np.max(np.abs(step)) < 1e-13 or np.max(np.abs(residual(u))) < tol:
-                break
-        return state(u)
+            r = residual(u)
+        if np.all(np.isfinite(r)) and np.max(np.abs(r)) < tol:
+            return state(u)
+        raise fail(r, f"did not converge in {max_iterations} Newton steps")
 
 
 def _rk4(f, t, y, h):
@@ -330,6 +382,11 @@ def simulate_analytical(
         scenario: What to simulate; default :meth:`Scenario.paper`.
         duration: Overrides ``scenario.duration``, [s].
         dt: Overrides ``scenario.dt`` (fixed RK4 step), [s].
+
+    Raises:
+        EquilibriumNotFound: If B has no static equilibrium at t = 0.
+        SimulationDiverged: If the state becomes non-finite; its ``partial``
+            attribute holds the result up to the last good sample.
     """
     import pinocchio as pin
 
@@ -348,6 +405,18 @@ def simulate_analytical(
     y = model.equilibrium(0.0)
     rows, ts, qs, vs, accs = [], [], [], [], []
     wall0 = time.perf_counter()
+
+    def result(steps: int, status: str) -> Result:
+        wall = time.perf_counter() - wall0
+        info = {
+            "status": status, "steps": steps, "dt": h, "output_dt": scenario.output_dt, "wall_time": wall,
+            "real_time_factor": steps * h / wall if wall > 0 else math.inf, "model": "analytical (paper 21-28)",
+        }
+        return Result(
+            t=np.array(ts), q=np.array(qs), v=np.array(vs), a=np.array(accs), df=pd.DataFrame(rows),
+            params=scenario.robot, scenario_name=scenario.name, info=info,
+        )
+
     for k in range(n_steps + 1):
         t = k * h
         if k % every == 0:
@@ -356,20 +425,20 @@ def simulate_analytical(
             rows.append(row), ts.append(t), qs.append(q), vs.append(v), accs.append(a)
         if k == n_steps:
             break
-        y = _rk4(model.evaluate, t, y, h)
-        if not np.all(np.isfinite(y)):
-            from swmr.errors import SwmrError
-
-            raise SwmrError(f"the analytical model diverged at t = {t + h:.6g} s")
-    wall = time.perf_counter() - wall0
-    info = {
-        "status": "ok", "steps": n_steps, "dt": h, "output_dt": scenario.output_dt, "wall_time": wall,
-        "real_time_factor": n_steps * h / wall if wall > 0 else math.inf, "model": "analytical (paper 21-28)",
-    }
-    return Result(
-        t=np.array(ts), q=np.array(qs), v=np.array(vs), a=np.array(accs), df=pd.DataFrame(rows),
-        params=scenario.robot, scenario_name=scenario.name, info=info,
-    )
+        with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is caught just below
+            y_new = _rk4(model.evaluate, t, y, h)
+        if not np.all(np.isfinite(y_new)):
+            bad = int(np.flatnonzero(~np.isfinite(y_new))[0])
+            dy, out = model.evaluate(t, y, outputs=True)
+            _, q_good, v_good, _ = _record(model, robot, t, y, dy, out, pin)
+            partial = result(k, "diverged")
+            raise SimulationDiverged(
+                f"the analytical model diverged at t = {t + h:.6g} s: {STATE_NAMES[bad]} = {y_new[bad]}; "
+                f"the last good state is at t = {t:.6g} s (base z = {y[2]:.6g} m); {len(partial)} samples kept",
+                time=t + h, channel=STATE_NAMES[bad], last_good_q=q_good, last_good_v=v_good, partial=partial,
+            )
+        y = y_new
+    return result(n_steps, "ok")
 
 
 def _record(model: AnalyticalModel, robot, t, y, dy, out, pin):

@@ -6,10 +6,13 @@ import numpy as np
 import pytest
 
 from swmr import PAPER, WHEEL_NAMES
-from swmr.analytical import AnalyticalModel, simulate_analytical, small_angle_rotation, wrench_affine
+from swmr.analytical import AnalyticalModel, EquilibriumNotFound, simulate_analytical, small_angle_rotation, wrench_affine
 from swmr.closed_form import ArmMotion, BaseMotion, arm_wrenches
+from swmr.errors import SimulationDiverged, SwmrError
 from swmr.frames import rotation_from_euler_xyz
+from swmr.maneuver import Scenario
 from swmr.simulate import simulate
+from swmr.terrain import Flat
 from swmr.verify.compare import compare_results, shortened_paper_scenario
 
 MAIN = ["base_z", "base_roll", "base_pitch"] + [f"susp_force_{w}" for w in WHEEL_NAMES]
@@ -99,3 +102,44 @@ def test_a_b_differences_shrink_at_a_quarter_of_the_terrain(full_and_quarter):
     assert (ratio > 1.4).all(), ratio.to_dict()
     ratio_abs = full.loc[MAIN, "max_abs_diff"] / quarter.loc[MAIN, "max_abs_diff"]
     assert (ratio_abs > 3.0).all(), ratio_abs.to_dict()
+
+
+class _HoleTerrain(Flat):
+    """Flat ground whose height is NaN everywhere (a heightmap with holes, say)."""
+
+    def height(self, x, y):
+        return np.full(np.broadcast(np.asarray(x), np.asarray(y)).shape, np.nan)
+
+    def height_and_slope(self, x, y):
+        n = len(x)
+        return np.full(n, np.nan), np.zeros(n), np.zeros(n)
+
+
+def test_unconverged_equilibrium_is_an_error():
+    """B's equilibrium never returns a state whose accelerations exceed the tolerance: an
+    unreachable tolerance, or a ground that gives NaN, raise with the residual in the message."""
+    model = AnalyticalModel(shortened_paper_scenario(1.0))
+    with pytest.raises(EquilibriumNotFound, match=r"did not converge in 30 Newton steps: residual [0-9.e-]+ ") as info:
+        model.equilibrium(0.0, tol=0.0)
+    assert isinstance(info.value, SwmrError) and isinstance(info.value, RuntimeError)
+    assert 0.0 < info.value.residual < 1e-8  # converged to round-off, but not to tol = 0
+    holed = AnalyticalModel(shortened_paper_scenario(1.0).replace(terrain=_HoleTerrain()))
+    with pytest.raises(EquilibriumNotFound, match=r"gives non-finite accelerations: residual nan"):
+        holed.equilibrium(0.0)
+
+
+def test_divergence_raises_simulation_diverged_with_the_partial_result():
+    """A 50 ms step is far beyond RK4's limit for the 35 Hz wheel mode: B blows up within a
+    second, and says when, in which channel, with the last good state and the samples so far."""
+    sc = Scenario.paper().replace(terrain=Flat(), duration=20.0, dt=0.05, output_dt=0.1)
+    with pytest.raises(SimulationDiverged, match=r"the analytical model diverged at t = [0-9.]+ s: \w+ = ") as info:
+        simulate_analytical(sc)
+    err = info.value
+    assert isinstance(err, SwmrError) and isinstance(err, RuntimeError)
+    assert 0.0 < err.time < 20.0 and err.channel.startswith(("base_", "wheel_"))
+    nq, nv = len(err.last_good_q), len(err.last_good_v)
+    assert (nq, nv) == (17, 16) and np.all(np.isfinite(err.last_good_q)) and np.all(np.isfinite(err.last_good_v))
+    partial = err.partial
+    assert partial.info["status"] == "diverged" and len(partial) >= 1
+    assert partial.t[-1] < err.time and partial.q.shape == (len(partial), nq)
+    assert list(partial.df["t"]) == list(partial.t)
