@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from operator import attrgetter
 
 import numpy as np
 import pinocchio as pin
@@ -12,10 +13,15 @@ import swmr
 from swmr import PAPER, WHEEL_NAMES
 from swmr.crosscheck.mujoco import MujocoNotInstalled, MujocoRobot, mjcf_string, simulate_mujoco
 from swmr.dynamics import RobotDynamics
+from swmr.errors import SimulationDiverged, SwmrError
+from swmr.maneuver import Scenario
 from swmr.simulate import simulate, static_equilibrium
+from swmr.terrain import Flat
 from swmr.verify.compare import check_tolerances, compare_results, shortened_paper_scenario
 
 import mujoco  # noqa: E402  (the [test] extra installs it: these tests are never skipped)
+
+PAPER_NQ = 17  # base 7, four suspensions, two 3-joint arms
 
 
 @pytest.fixture(scope="module")
@@ -137,11 +143,18 @@ def test_remaining_difference_is_the_time_step():
     assert np.all(ratio > 10.0), ratio  # 16 for a 4th-order error; a modelling error would give ~1
 
 
-def test_a_perturbed_parameter_in_c_is_caught(scenario, runs):
-    """A 3% stiffer suspension in C only (same initial state) fails the A-C comparison."""
+@pytest.mark.parametrize(
+    "field, factor",
+    [("base.mass", 1.01), ("suspension.stiffness", 1.03), ("suspension.damping", 1.05)],
+    ids=["base_mass_1pct", "stiffness_3pct", "damping_5pct"],
+)
+def test_a_perturbed_parameter_in_c_is_caught(scenario, runs, field, factor):
+    """A 1% heavier base, a 3% stiffer suspension or a 5% higher damping in C only (same initial
+    state) fails the A-C comparison (docs/verification.md). Measured worst suspension-force nRMS:
+    4.1%, 3.9% and 1.4% against the 1% gate (damping is the closest call)."""
     a, _, _ = runs
-    stiff = scenario.replace(robot=swmr.with_value(PAPER, "suspension.stiffness", 1.03 * 45e4))
-    c = simulate_mujoco(stiff, initial_state=(a.q[0], a.v[0]))
+    perturbed = scenario.replace(robot=swmr.with_value(PAPER, field, factor * attrgetter(field)(PAPER)))
+    c = simulate_mujoco(perturbed, initial_state=(a.q[0], a.v[0]))
     passed, bad = check_tolerances(compare_results({"A": a, "C": c}), model="C")
     assert not passed
     assert bad["channel"].str.startswith("susp_force_").any()
@@ -154,3 +167,23 @@ def test_missing_mujoco_gives_a_clear_error(monkeypatch):
         simulate_mujoco(shortened_paper_scenario(0.1))
     with pytest.raises(ImportError):
         simulate_mujoco(shortened_paper_scenario(0.1))
+
+
+def test_divergence_raises_simulation_diverged_with_the_partial_result(monkeypatch):
+    """Past RK4's limit (50 ms against the 35 Hz wheel mode; the step check switched off) C blows
+    up; it says when and in which joint, with the last good state and the samples so far, as A does.
+    MuJoCo's auto-reset is off, so the blow-up is not hidden by a silent restart at qpos0."""
+    import swmr.simulate
+
+    monkeypatch.setattr(swmr.simulate, "check_step", lambda *args, **kwargs: None)
+    sc = Scenario.paper().replace(terrain=Flat(), duration=20.0, dt=0.05, output_dt=0.1)
+    with pytest.raises(SimulationDiverged, match=r"MuJoCo simulation diverged at t = [0-9.]+ s: q(pos|vel)\[\d+\] \(\w+\)") as info:
+        simulate_mujoco(sc)
+    err = info.value
+    assert isinstance(err, SwmrError) and isinstance(err, RuntimeError)
+    assert 0.0 < err.time < 20.0
+    assert err.last_good_q.shape == (PAPER_NQ,) and np.all(np.isfinite(err.last_good_q))
+    assert np.all(np.isfinite(err.last_good_v))
+    partial = err.partial
+    assert partial.info["status"] == "diverged" and 1 <= len(partial) and partial.t[-1] < err.time
+    assert list(partial.df["t"]) == list(partial.t)

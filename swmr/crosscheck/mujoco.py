@@ -45,7 +45,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pandas as pd
 
-from swmr.errors import SwmrError
+from swmr.errors import SimulationDiverged, SwmrError
 from swmr.forces import CourseKeeper, suspension_preload, tire_force
 from swmr.frames import a_from_nudot, euler_xyz
 from swmr.maneuver import Scenario
@@ -113,7 +113,8 @@ def mjcf_string(params: RobotParams, *, dt: float = 5e-3) -> str:
     option = ET.SubElement(
         root, "option", timestep=repr(float(dt)), integrator="RK4", gravity=_f([0.0, 0.0, -params.gravity])
     )
-    ET.SubElement(option, "flag", contact="disable")
+    # autoreset off: a blow-up must reach simulate_mujoco's check, not silently restart at qpos0
+    ET.SubElement(option, "flag", contact="disable", autoreset="disable")
     default = ET.SubElement(root, "default")
     ET.SubElement(default, "geom", contype="0", conaffinity="0", group="1")
     ET.SubElement(default, "joint", damping="0", armature="0", frictionloss="0")
@@ -419,6 +420,8 @@ def simulate_mujoco(
 
     Raises:
         MujocoNotInstalled: Without the ``[mujoco]`` extra.
+        SimulationDiverged: If the state becomes non-finite (or MuJoCo flags it as
+            bad); its ``partial`` attribute holds the result up to then.
     """
     from swmr.dynamics import RobotDynamics
     from swmr.model import build_robot
@@ -442,30 +445,66 @@ def simulate_mujoco(
     rows, ts, qs, vs, accs = [], [], [], [], []
     worst_tracking = 0.0
     wall0 = time.perf_counter()
+
+    def result(steps: int, status: str) -> Result:
+        wall = time.perf_counter() - wall0
+        info = {
+            "status": status, "steps": steps, "dt": h, "output_dt": scenario.output_dt, "wall_time": wall,
+            "real_time_factor": steps * h / wall if wall > 0 else math.inf, "engine": f"mujoco {mj.__version__}",
+            "integrator": "mujoco RK4", "max_tracking_error": worst_tracking,
+        }
+        return Result(
+            t=np.array(ts), q=np.array(qs), v=np.array(vs), a=np.array(accs), df=pd.DataFrame(rows),
+            params=scenario.robot, scenario_name=scenario.name, info=info,
+        )
+
+    warnings = _bad_state_warnings(mj, d)
     with _Callbacks(mjr):
         for k in range(n_steps + 1):
+            t = k * h
             if k % every == 0:
                 mj.mj_forward(m, d)
-                t = k * h
                 q, v, a = mjr.pinocchio_from_qpos_qvel(robot, d.qpos, d.qvel, d.qacc)
                 rows.append(_row(mjr, t, d))
                 worst_tracking = max(worst_tracking, float(np.max(np.abs(mjr.last.get("tracking", [0.0])))))
                 ts.append(t), qs.append(q), vs.append(v), accs.append(a)
             if k == n_steps:
                 break
-            mj.mj_step(m, d)
-            if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-                raise SwmrError(f"MuJoCo simulation diverged at t = {d.time:.6g} s")
-    wall = time.perf_counter() - wall0
-    info = {
-        "status": "ok", "steps": n_steps, "dt": h, "output_dt": scenario.output_dt, "wall_time": wall,
-        "real_time_factor": n_steps * h / wall if wall > 0 else math.inf, "engine": f"mujoco {mj.__version__}",
-        "integrator": "mujoco RK4", "max_tracking_error": worst_tracking,
-    }
-    return Result(
-        t=np.array(ts), q=np.array(qs), v=np.array(vs), a=np.array(accs), df=pd.DataFrame(rows),
-        params=scenario.robot, scenario_name=scenario.name, info=info,
-    )
+            qpos, qvel = d.qpos.copy(), d.qvel.copy()
+            with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is caught just below
+                mj.mj_step(m, d)
+            bad = _first_bad(mjr, d, warnings)
+            if bad is not None:
+                q_good, v_good, _ = mjr.pinocchio_from_qpos_qvel(robot, qpos, qvel, np.zeros(m.nv))
+                partial = result(k, "diverged")
+                raise SimulationDiverged(
+                    f"MuJoCo simulation diverged at t = {t + h:.6g} s: {bad}; the last good state is at "
+                    f"t = {t:.6g} s (base z = {qpos[2]:.6g} m); {len(partial)} samples kept",
+                    time=t + h, channel=bad, last_good_q=q_good, last_good_v=v_good, partial=partial,
+                )
+    return result(n_steps, "ok")
+
+
+_BAD_STATE = ("mjWARN_BADQPOS", "mjWARN_BADQVEL", "mjWARN_BADQACC")
+
+
+def _bad_state_warnings(mj, d) -> tuple[int, ...]:
+    """How often MuJoCo has flagged a non-finite or huge (> 1e10) qpos, qvel or qacc so far."""
+    return tuple(int(d.warning[getattr(mj.mjtWarning, name)].number) for name in _BAD_STATE)
+
+
+def _first_bad(mjr: MujocoRobot, d, warnings_before: tuple[int, ...]) -> str | None:
+    """The first non-finite qpos/qvel entry (with its joint), or MuJoCo's own warning; None if all is well."""
+    mj, m = mjr.mj, mjr.model
+    for name, values, adr in (("qpos", d.qpos, m.jnt_qposadr), ("qvel", d.qvel, m.jnt_dofadr)):
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            joint = int(np.searchsorted(adr, bad[0], side="right")) - 1
+            return f"{name}[{bad[0]}] ({mj.mj_id2name(m, mj.mjtObj.mjOBJ_JOINT, joint)}) = {values[bad[0]]}"
+    for name, before, after in zip(_BAD_STATE, warnings_before, _bad_state_warnings(mj, d)):
+        if after > before:
+            return f"MuJoCo's {name} (a {name[-4:].lower()} entry non-finite or above 1e10)"
+    return None
 
 
 def _with_overrides(scenario: Scenario, duration, dt) -> Scenario:
