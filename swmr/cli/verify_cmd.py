@@ -7,6 +7,12 @@ from pathlib import Path
 
 import click
 
+from swmr.errors import SwmrError
+
+_READ_ERRORS = (SwmrError, OSError, ValueError, KeyError)
+"""What reading a scenario file or a saved result can raise: bad values (SwmrError,
+ValueError, e.g. broken JSON), missing files (OSError), missing arrays (KeyError)."""
+
 
 def _report(table, tolerance: float) -> bool:
     """Print the per-joint error table and the worst case; True when within ``tolerance``."""
@@ -58,7 +64,10 @@ def wrench_cmd(n_states: int, seed: int, result_dir: Path | None, tolerance: flo
     if result_dir is not None:
         from swmr.result import Result  # the simulation's module, imported only when needed
 
-        result = Result.load(result_dir)
+        try:
+            result = Result.load(result_dir)
+        except _READ_ERRORS as err:
+            raise click.ClickException(f"cannot read a saved result in {result_dir}: {err}") from None
         robot = build_robot(result.params)
         click.echo(f"{robot.params.name}: {len(result.t)} samples of {result_dir}", err=True)
         table = check_trajectory(robot, result.q, result.v, result.a)
@@ -92,12 +101,18 @@ def sim_cmd(scenario_file: Path | None, out_dir: Path | None, duration: float | 
     if scenario_file is not None:
         from swmr.scenario_file import load_scenario
 
-        scenario = load_scenario(scenario_file)
+        try:
+            scenario = load_scenario(scenario_file)
+        except _READ_ERRORS as err:
+            raise click.ClickException(f"cannot read the scenario {scenario_file}: {err}") from None
     else:
         scenario = Scenario.paper()
     out_dir = out_dir if out_dir is not None else Path("verification") / scenario.name
     click.echo(f"{scenario.name}: running A, B and C for {duration or scenario.duration:g} s ...", err=True)
-    table, passed = run_verification(scenario, out_dir, duration=duration)
+    try:
+        table, passed = run_verification(scenario, out_dir, duration=duration)
+    except SwmrError as err:  # e.g. a model diverged, or the terrain is too short for the run
+        raise click.ClickException(str(err)) from None
     groups = table.groupby(["model", "group"], sort=False)["nrms_diff"].max().unstack(0)
     click.echo("largest normalized RMS difference to A, per group of channels:")
     click.echo(groups.to_string(float_format="{:.3e}".format))
