@@ -169,13 +169,14 @@ def test_missing_mujoco_gives_a_clear_error(monkeypatch):
         simulate_mujoco(shortened_paper_scenario(0.1))
 
 
-def test_divergence_raises_simulation_diverged_with_the_partial_result(monkeypatch):
+def test_divergence_raises_simulation_diverged_with_the_partial_result(monkeypatch, tmp_path):
     """Past RK4's limit (50 ms against the 35 Hz wheel mode; the step check switched off) C blows
     up; it says when and in which joint, with the last good state and the samples so far, as A does.
     MuJoCo's auto-reset is off, so the blow-up is not hidden by a silent restart at qpos0."""
     import swmr.simulate
 
     monkeypatch.setattr(swmr.simulate, "check_step", lambda *args, **kwargs: None)
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to MUJOCO_LOG.TXT in the working directory
     sc = Scenario.paper().replace(terrain=Flat(), duration=20.0, dt=0.05, output_dt=0.1)
     with pytest.raises(SimulationDiverged, match=r"MuJoCo simulation diverged at t = [0-9.]+ s: q(pos|vel)\[\d+\] \(\w+\)") as info:
         simulate_mujoco(sc)
