@@ -3,7 +3,15 @@
 Start with :func:`build_robot` (the robot of :data:`PAPER` by default).
 """
 
-from swmr.errors import ParameterError, SimulationDiverged, StepTooLarge, SwmrError, UnknownNameError
+from swmr.errors import (
+    EquilibriumNotFound,
+    ParameterError,
+    SimulationDiverged,
+    StepTooLarge,
+    SwmrError,
+    UnknownNameError,
+    ViewerError,
+)
 from swmr.model import Robot, build_robot, urdf_string, write_urdf
 from swmr.params import (
     PAPER,
@@ -26,6 +34,7 @@ __all__ = [
     "WHEEL_NAMES",
     "ArmParams",
     "BaseParams",
+    "EquilibriumNotFound",
     "JointType",
     "ParameterError",
     "Robot",
@@ -36,6 +45,7 @@ __all__ = [
     "SwmrError",
     "TireParams",
     "UnknownNameError",
+    "ViewerError",
     "WheelParams",
     "build_robot",
     "puma_arm",

@@ -62,7 +62,7 @@ import pandas as pd
 
 from swmr.arm_geometry import arm_geometry_from_params
 from swmr.closed_form import ArmMotion, BaseMotion, arm_kinematics, arm_wrenches
-from swmr.errors import SimulationDiverged, SwmrError
+from swmr.errors import EquilibriumNotFound, SimulationDiverged
 from swmr.forces import CourseKeeper, suspension_preload, tire_force
 from swmr.frames import a_from_nudot, rotation_from_euler_xyz
 from swmr.maneuver import Scenario
@@ -78,18 +78,6 @@ STATE_NAMES = (
     + tuple(f"wheel_vz_{w}" for w in WHEEL_NAMES)
 )
 """Names of the 20 entries of model B's state ``y``, [m, rad, m/s, rad/s]."""
-
-
-class EquilibriumNotFound(SwmrError, RuntimeError):
-    """Newton's method found no static equilibrium of model B (e.g. no ground contact).
-
-    Attributes:
-        residual: Largest remaining acceleration at the last iterate, [m/s^2 or rad/s^2].
-    """
-
-    def __init__(self, message: str, *, residual: float):
-        super().__init__(message)
-        self.residual = residual
 
 
 def small_angle_rotation(phi: float, theta: float, psi: float) -> np.ndarray:

@@ -60,6 +60,18 @@ class SimulationDiverged(SwmrError, RuntimeError):
         self.partial = partial
 
 
+class EquilibriumNotFound(SwmrError, RuntimeError):
+    """Newton's method found no static equilibrium (e.g. no ground contact).
+
+    Attributes:
+        residual: Largest remaining acceleration at the last iterate, [m/s^2 or rad/s^2].
+    """
+
+    def __init__(self, message: str, *, residual: float):
+        super().__init__(message)
+        self.residual = residual
+
+
 class StepTooLarge(SwmrError, ValueError):
     """The integration step cannot resolve the fastest mode of the model."""
 

@@ -20,7 +20,7 @@ import pandas as pd
 import pinocchio as pin
 
 from swmr.dynamics import Evaluation, RobotDynamics
-from swmr.errors import ParameterError, SimulationDiverged, StepTooLarge, SwmrError
+from swmr.errors import EquilibriumNotFound, ParameterError, SimulationDiverged, StepTooLarge, SwmrError
 from swmr.frames import base_rotation, euler_xyz, rotation_from_euler_xyz
 from swmr.maneuver import Scenario
 from swmr.model import Robot, build_robot
@@ -115,19 +115,20 @@ def _equilibrium_state(dyn: RobotDynamics, t: float, u: np.ndarray):
     return q, v
 
 
-def static_equilibrium(dyn: RobotDynamics, t: float = 0.0, *, tol: float = 1e-11):
+def static_equilibrium(dyn: RobotDynamics, t: float = 0.0, *, tol: float = 1e-9):
     """The state at rest (in the moving frame) on the ground under the robot at ``t``.
 
     Solves for base height, roll, pitch and the four suspension travels such
-    that the free accelerations vanish, by Newton's method with a finite-
-    difference Jacobian. The base is at ``x_ref(t)``, y = 0, yaw = 0, moving at
+    that the free accelerations vanish (to ``tol`` [m/s^2, rad/s^2]; 1e-9 is
+    1e-10 of g, about 1e-5 N on the paper robot), by Newton's method with a
+    finite-difference Jacobian. The base is at ``x_ref(t)``, y = 0, yaw = 0, moving at
     the reference speed along x.
 
     Returns:
         ``(q, v)`` of the equilibrium.
 
     Raises:
-        RuntimeError: If Newton's method does not converge (e.g. no contact).
+        EquilibriumNotFound: If Newton's method does not converge (e.g. no contact).
     """
     params = dyn.params
     x_ref, _, _ = dyn.speed(t)
@@ -161,10 +162,11 @@ def static_equilibrium(dyn: RobotDynamics, t: float = 0.0, *, tol: float = 1e-11
         step = np.linalg.lstsq(J, -r, rcond=None)[0]
         u = u + step
         r = residual(u)
-        if np.max(np.abs(r)) < tol and np.max(np.abs(step)) < 1e-12:
+        if np.max(np.abs(r)) < tol and np.max(np.abs(step)) < 1e-12 * (1.0 + np.max(np.abs(u))):
             break
     else:
-        raise RuntimeError(f"static equilibrium did not converge: residual {np.max(np.abs(r)):.3g} m/s^2")
+        worst = float(np.max(np.abs(r)))
+        raise EquilibriumNotFound(f"static equilibrium did not converge: residual {worst:.3g} m/s^2", residual=worst)
     log.info("equilibrium: z = %.6f m, roll = %.3g, pitch = %.3g rad, s = %s m", u[0], u[1], u[2], u[3:])
     return _equilibrium_state(dyn, t, u)
 

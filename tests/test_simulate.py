@@ -371,3 +371,25 @@ def test_driving_off_a_heightmap_stops_with_the_samples_so_far():
     assert err.channel == "TerrainOutOfBounds"
     # the front wheels (x = CM + 2.16 m at 8 m/s) leave x = 6 m near t = 0.48 s
     assert 0.4 < err.time < 0.5 and len(err.partial) == int(err.time / 0.01) + 1
+
+
+def test_no_static_equilibrium_is_an_error():
+    """Arms already accelerating at t = 0 leave no state at rest: a clear error, no guess."""
+    from swmr.errors import EquilibriumNotFound
+    from swmr.maneuver import QuinticTrajectory
+
+    sc = Scenario.paper()
+    lift = QuinticTrajectory((-0.5, 1.5), ((0.0, 0.0, 0.0), (0.0, 1.0, 0.0)))  # mid-motion at t = 0
+    sc = sc.replace(maneuver=dataclasses.replace(sc.maneuver, arms={"armR": lift}))
+    with pytest.raises(EquilibriumNotFound, match="did not converge: residual") as info:
+        static_equilibrium(RobotDynamics(swmr.build_robot(PAPER), sc))
+    assert info.value.residual > 1e-3
+
+
+def test_equilibrium_on_raised_ground():
+    """The equilibrium is found on any ground level (the solver starts from the ground)."""
+    dyn = RobotDynamics(swmr.build_robot(PAPER), at_rest_scenario(PAPER, terrain=Flat(-50.0)))
+    q, v = static_equilibrium(dyn)
+    flat = RobotDynamics(swmr.build_robot(PAPER), at_rest_scenario(PAPER))
+    q0, _ = static_equilibrium(flat)
+    assert q[2] - q0[2] == pytest.approx(-50.0, abs=1e-9)
