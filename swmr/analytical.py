@@ -63,7 +63,7 @@ import pandas as pd
 from swmr.arm_geometry import arm_geometry_from_params
 from swmr.closed_form import ArmMotion, BaseMotion, arm_kinematics, arm_wrenches
 from swmr.errors import EquilibriumNotFound, SimulationDiverged
-from swmr.forces import CourseKeeper, suspension_preload, tire_force
+from swmr.forces import CourseKeeper, suspension_force, suspension_preload, tire_force
 from swmr.frames import a_from_nudot, rotation_from_euler_xyz
 from swmr.maneuver import Scenario
 from swmr.params import WHEEL_NAMES, RobotParams
@@ -211,7 +211,7 @@ class AnalyticalModel:
         corner_vel = vel + np.cross(w_b, self.r_w) @ Rs.T
         travel = zw - corner[:, 2]
         travel_rate = zwd - corner_vel[:, 2]
-        susp = self.preload + self.params.suspension.stiffness * travel + self.params.suspension.damping * travel_rate
+        susp = suspension_force(self.params, travel, travel_rate, self.preload)
         ground, gx, gy = self.terrain.height_and_slope(corner[:, 0], corner[:, 1])
         penetration = ground + self.params.wheel.radius - zw
         rate = gx * corner_vel[:, 0] + gy * corner_vel[:, 1] - zwd
@@ -222,6 +222,8 @@ class AnalyticalModel:
         ft, ffric, nn = self.keeper(x_ref, v_ref, a_ref, pos, vel, psi, ed[2])
         contact = tire > 0.0
         n_contact = int(np.count_nonzero(contact))
+        if not n_contact:  # nothing to push on: not applied, not reported
+            ft = ffric = 0.0
         drive = np.zeros((4, 3))
         if n_contact:
             c, s = math.cos(psi), math.sin(psi)
@@ -399,6 +401,9 @@ def simulate_analytical(
         info = {
             "status": status, "steps": steps, "dt": h, "output_dt": scenario.output_dt, "wall_time": wall,
             "real_time_factor": steps * h / wall if wall > 0 else math.inf, "model": "analytical (paper 21-28)",
+            # B has no suspension coordinate of its own: the travels in q, v are derived from the wheel
+            # and corner heights, and their accelerations in a approximately (rotation terms left out)
+            "note": "a[suspension] approximate: wheel minus base heave acceleration",
         }
         return Result(
             t=np.array(ts), q=np.array(qs), v=np.array(vs), a=np.array(accs), df=pd.DataFrame(rows),

@@ -46,7 +46,7 @@ import numpy as np
 import pandas as pd
 
 from swmr.errors import SimulationDiverged, SwmrError
-from swmr.forces import CourseKeeper, suspension_preload, tire_force
+from swmr.forces import CourseKeeper, suspension_force, suspension_preload, tire_force
 from swmr.frames import a_from_nudot, euler_xyz
 from swmr.maneuver import Scenario
 from swmr.params import WHEEL_NAMES, JointType, RobotParams
@@ -260,7 +260,7 @@ class MujocoRobot:
         penetration = ground + self.radius - centre[:, 2]
         rate = gx * vel[:, 0] + gy * vel[:, 1] - vel[:, 2]
         tire = tire_force(self.params, penetration, rate)
-        susp = self.preload + self.params.suspension.stiffness * s + self.params.suspension.damping * sd
+        susp = suspension_force(self.params, s, sd, self.preload)
 
         x_ref, v_ref, a_ref = self.speed(t)
         yaw = math.atan2(-R[0, 1], R[0, 0])
@@ -271,6 +271,8 @@ class MujocoRobot:
         force[:, 2] = tire
         contact = tire > 0.0
         n_contact = int(np.count_nonzero(contact))
+        if not n_contact:  # nothing to push on: not applied, not reported
+            ft = ffric = 0.0
         if n_contact and (ft or ffric):
             c, sn = math.cos(yaw), math.sin(yaw)
             force[contact, 0] += (ft * c - ffric * sn) / n_contact
