@@ -288,12 +288,14 @@ class Heightmap(_Surface):
 
     @classmethod
     def load(cls, path: str | Path) -> "Heightmap":
-        """Read a heightmap from a ``.npz`` file (arrays ``x``, ``y``, ``z``, as written by
-        ``numpy.savez(path, x=x, y=y, z=z)``) or a ``.csv`` file (columns x, y, z, one row
-        per grid point, a full grid).
+        """Read a heightmap from a file.
 
-        Nothing is unpickled: a data file cannot run code. ``.npy`` files (one array, or a
-        pickled dict of them) are refused; save the three arrays to a ``.npz`` instead.
+        - ``.npz``: arrays ``x``, ``y``, ``z``, as written by ``numpy.savez(path, x=x, y=y, z=z)``;
+        - ``.npy``: one plain 2-D array laid out like a spreadsheet: ``a[1:, 0]`` is x,
+          ``a[0, 1:]`` is y, ``a[1:, 1:]`` is z (``a[0, 0]`` is ignored);
+        - ``.csv``: columns x, y, z, one row per grid point, a full grid.
+
+        Nothing is unpickled: a data file cannot run code.
 
         Raises:
             ParameterError: On another suffix, a file numpy cannot read without
@@ -305,14 +307,19 @@ class Heightmap(_Surface):
         if suffix == ".npz":
             return cls._from_npz(path)
         if suffix == ".npy":
-            raise ParameterError(
-                path.name, ".npy",
-                "is not read (a .npy holds one array, or a pickle that could run code); "
-                "save the grid with numpy.savez(path, x=x, y=y, z=z) and load the .npz",
-            )
+            try:
+                grid = np.load(path, allow_pickle=False)
+            except ValueError as err:  # e.g. a pickled object
+                raise ParameterError(path.name, "npy", f"cannot be read without pickle ({err})") from None
+            if grid.ndim != 2 or min(grid.shape) < 3 or not np.issubdtype(grid.dtype, np.number):
+                raise ParameterError(
+                    path.name, (grid.shape, str(grid.dtype)),
+                    "must be a numeric 2-D array: a[1:, 0] = x, a[0, 1:] = y, a[1:, 1:] = z",
+                )
+            return cls(grid[1:, 0], grid[0, 1:], grid[1:, 1:], source=path.name)
         if suffix == ".csv":
             return cls._from_csv(path)
-        raise ParameterError(str(path), path.suffix, "must be a .csv or .npz file")
+        raise ParameterError(str(path), path.suffix, "must be a .csv, .npy or .npz file")
 
     @classmethod
     def _from_npz(cls, path: Path) -> "Heightmap":

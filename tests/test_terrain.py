@@ -66,9 +66,12 @@ def test_heightmap_is_exact_on_a_plane(tmp_path, rng):
     np.testing.assert_allclose(hx, 0.2, atol=1e-13)
     np.testing.assert_allclose(hy, -0.05, atol=1e-13)
     np.savez(tmp_path / "g.npz", x=x, y=y, z=z)
+    sheet = np.zeros((x.size + 1, y.size + 1))  # the .npy layout: x down the first column, y along the first row
+    sheet[1:, 0], sheet[0, 1:], sheet[1:, 1:] = x, y, z
+    np.save(tmp_path / "g.npy", sheet)
     csv = tmp_path / "g.csv"
     csv.write_text("x,y,z\n" + "\n".join(f"{a!r},{b!r},{c!r}" for a, b, c in zip(X.ravel().tolist(), Y.ravel().tolist(), z.ravel().tolist())))
-    for path in (tmp_path / "g.npz", csv):
+    for path in (tmp_path / "g.npz", tmp_path / "g.npy", csv):
         np.testing.assert_array_equal(Heightmap.load(path).z, z)
 
 
@@ -110,11 +113,11 @@ def test_bad_profiles_are_refused():
 
 
 def test_heightmap_files_are_never_unpickled(tmp_path):
-    """A data file cannot run code: .npy (pickled dict) is refused with a pointer to .npz, and an
-    .npz holding an object array is refused instead of unpickled."""
+    """A data file cannot run code: a pickled .npy or an .npz holding an object array is
+    refused instead of unpickled."""
     grid = {"x": np.array([0.0, 1.0]), "y": np.array([0.0, 1.0]), "z": np.zeros((2, 2))}
     np.save(tmp_path / "g.npy", np.array(grid, dtype=object), allow_pickle=True)
-    with pytest.raises(ParameterError, match=r"g.npy = '.npy' is not read .*numpy.savez\(path, x=x, y=y, z=z\)"):
+    with pytest.raises(ParameterError, match=r"g.npy = 'npy' cannot be read without pickle"):
         Heightmap.load(tmp_path / "g.npy")
     np.savez(tmp_path / "obj.npz", x=grid["x"], y=grid["y"], z=np.array([grid["z"], None], dtype=object))
     with pytest.raises(ParameterError, match=r"obj.npz = 'npz' cannot be read without pickle"):
