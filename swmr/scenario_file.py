@@ -207,7 +207,7 @@ def _terrain(doc: _Doc, data: Any, base_dir: Path):
 
 def _heightmap(doc: _Doc, file: Any, base_dir: Path) -> Heightmap:
     if not isinstance(file, str):
-        raise doc.error("terrain.file", file, "must be a path to a .csv or .npz file")
+        raise doc.error("terrain.file", file, "must be a path to a .csv, .npy or .npz file")
     path = Path(file) if Path(file).is_absolute() else base_dir / file
     if not path.is_file():
         raise doc.error("terrain.file", file, f"names no file: {path} does not exist")
