@@ -1,6 +1,7 @@
 """swmr: dynamics of suspended wheeled mobile robots with manipulator arms, on Pinocchio.
 
-Start with :func:`build_robot` (the robot of :data:`PAPER` by default).
+Start with ``swmr.simulate.simulate(Scenario.paper())`` (the paper's benchmark), or
+:func:`build_robot` (the robot of :data:`PAPER` by default) for the model alone.
 """
 
 from swmr.errors import (
@@ -12,6 +13,7 @@ from swmr.errors import (
     UnknownNameError,
     ViewerError,
 )
+from swmr.maneuver import Scenario
 from swmr.model import Robot, build_robot, urdf_string, write_urdf
 from swmr.params import (
     PAPER,
@@ -27,6 +29,8 @@ from swmr.params import (
     with_value,
 )
 
+from swmr.result import Result
+
 __version__ = "0.1.0"
 
 __all__ = [
@@ -37,8 +41,10 @@ __all__ = [
     "EquilibriumNotFound",
     "JointType",
     "ParameterError",
+    "Result",
     "Robot",
     "RobotParams",
+    "Scenario",
     "SimulationDiverged",
     "StepTooLarge",
     "SuspensionParams",
