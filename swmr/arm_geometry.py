@@ -20,6 +20,7 @@ only; no dynamics algorithm is used). :func:`append_arm` mounts a URDF arm
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
@@ -129,6 +130,52 @@ class ArmGeometry:
     def r0_body(self) -> np.ndarray:
         """r_0: from the base reference point C0 to joint 1, base frame, ``(3,)`` [m]."""
         return self.mount_translation
+
+    # --- constants of the closed form, computed once per geometry (read-only arrays) ------------
+
+    @cached_property
+    def delta(self) -> np.ndarray:
+        """delta_j as floats (1 prismatic, 0 revolute), ``(P,)``."""
+        return _frozen(self.prismatic.astype(float))
+
+    @cached_property
+    def Delta(self) -> np.ndarray:  # noqa: N802  (the paper's symbol)
+        """Delta_j = 1 - delta_j (1 revolute, 0 prismatic), ``(P,)``."""
+        return _frozen(1.0 - self.delta)
+
+    @cached_property
+    def any_prismatic(self) -> bool:
+        """True if some joint is prismatic (else every delta_j q_j z_j term vanishes)."""
+        return bool(self.prismatic.any())
+
+    @cached_property
+    def axes_in_parent(self) -> np.ndarray:
+        """``E_j z_j``: joint j's axis in link j-1's frame (base frame for j = 1), ``(P, 3)``."""
+        return _frozen(np.einsum("jab,jb->ja", self.placement_rotations, self.axes))
+
+    @cached_property
+    def turn_terms(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(E K, E K^2)`` with ``K_j = [z_j]x`` in joint j's frame, each ``(P, 3, 3)``: by
+        Rodrigues, link j's orientation in link j-1's frame at q_j is
+        ``E_j exp(q_j K_j) = E_j + sin(q_j) E_j K_j + (1 - cos(q_j)) E_j K_j^2`` (revolute)."""
+        K = np.zeros((self.n_joints, 3, 3))
+        x, y, z = self.axes.T
+        K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -z, y, -x
+        K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = z, -y, x
+        E = self.placement_rotations
+        return _frozen(E @ K), _frozen(E @ (K @ K))
+
+    @cached_property
+    def lr_body(self) -> np.ndarray:
+        """``[l_j, r_j]`` side by side, link j frame, ``(P, 3, 2)`` [m]: one matmul turns both."""
+        return _frozen(np.stack([self.l_body, self.r_body], axis=-1))
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    """``a`` made read-only (the cached constants are shared by every call)."""
+    a = np.ascontiguousarray(a)
+    a.setflags(write=False)
+    return a
 
 
 def _rpy_matrix(rpy: Sequence[float]) -> np.ndarray:

@@ -45,13 +45,14 @@ robot):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Sequence
+from functools import cached_property, partial
+from typing import Callable, Sequence
 
 import numpy as np
 
 from swmr.arm_geometry import ArmGeometry, arm_geometry_from_params
 from swmr.errors import ParameterError
-from swmr.frames import base_rotation, nu_from_v, nudot_from_a
+from swmr.frames import base_rotation
 
 
 # --- inputs -----------------------------------------------------------------------------------------
@@ -124,11 +125,15 @@ class ArmKinematics:
         joints: Joint positions (origin of joint i, on link i), ``(P, 3)`` [m].
         tip: End-effector point, ``(3,)`` [m].
         r0: r_0 ``(3,)``; ``l``, ``r``: l_i, r_i ``(P, 3)``; ``rt``: r_i + delta_{i+1} q_{i+1} z_{i+1} [m].
-        J_L, J_A: (13), (14), ``(P, 3, 6 + P)``.
-        Jd_L, Jd_A: their time derivatives, ``(P, 3, 6 + P)``.
         a_C: Rddot_Ci (16), ``(P, 3)`` [m/s^2].
         alpha: omegadot_i (17), ``(P, 3)`` [rad/s^2].
         inertias: I_i about the CM in the world frame, ``(P, 3, 3)`` [kg m^2].
+        J_L, J_A: (13), (14), ``(P, 3, 6 + P)`` (properties, computed on first access).
+        Jd_L, Jd_A: their time derivatives, ``(P, 3, 6 + P)`` (likewise).
+
+    ``a_C`` and ``alpha`` equal ``Jd_L nu + J_L nudot`` and ``Jd_A nu + J_A nudot`` (16)-(17)
+    but are summed directly (see :func:`arm_kinematics`), so that the wrench (18)-(20) never
+    builds the Jacobians; ``_jacobians`` computes them, once, when one is asked for.
     """
 
     R_C: np.ndarray
@@ -141,13 +146,34 @@ class ArmKinematics:
     l: np.ndarray  # noqa: E741  (the paper's symbol)
     r: np.ndarray
     rt: np.ndarray
-    J_L: np.ndarray
-    J_A: np.ndarray
-    Jd_L: np.ndarray
-    Jd_A: np.ndarray
     a_C: np.ndarray
     alpha: np.ndarray
     inertias: np.ndarray
+    _jacobians: Callable[[], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = field(repr=False)
+
+    @cached_property
+    def _jacobian_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        return self._jacobians()
+
+    @property
+    def J_L(self) -> np.ndarray:  # noqa: N802
+        """(13): ``Rdot_Ci = J_L,i nu``, ``(P, 3, 6 + P)``."""
+        return self._jacobian_matrices[0]
+
+    @property
+    def J_A(self) -> np.ndarray:  # noqa: N802
+        """(14): ``omega_i = J_A,i nu``, ``(P, 3, 6 + P)``."""
+        return self._jacobian_matrices[1]
+
+    @property
+    def Jd_L(self) -> np.ndarray:  # noqa: N802
+        """d/dt J_L, ``(P, 3, 6 + P)``."""
+        return self._jacobian_matrices[2]
+
+    @property
+    def Jd_A(self) -> np.ndarray:  # noqa: N802
+        """d/dt J_A, ``(P, 3, 6 + P)``."""
+        return self._jacobian_matrices[3]
 
 
 @dataclass(frozen=True, eq=False)
@@ -193,25 +219,35 @@ def skew(a: np.ndarray) -> np.ndarray:
     return out
 
 
+_ROLL1, _ROLL2 = np.array([1, 2, 0]), np.array([2, 0, 1])
+
+
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a x b`` over the last axis (shapes broadcast); faster than ``np.cross`` on small arrays."""
+    """``a x b`` over the last axis (shapes broadcast); faster than ``np.cross`` on small arrays.
+
+    Component k is ``a[k+1] b[k+2] - a[k+2] b[k+1]`` (indices mod 3), the same products as np.cross.
+    """
     a, b = np.asarray(a), np.asarray(b)
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+    return a.take(_ROLL1, -1) * b.take(_ROLL2, -1) - a.take(_ROLL2, -1) * b.take(_ROLL1, -1)
 
 
-def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
-    """Rotation by ``angle`` [rad] about the unit vector ``axis`` (Rodrigues)."""
-    K = skew(axis)
-    return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * (K @ K)
+def _suffix_sum(x: np.ndarray) -> np.ndarray:
+    """``out[e] = sum_{i >= e} x[i]`` along axis 0 (the sums over outboard links of (18)-(19))."""
+    return np.cumsum(x[::-1], axis=0)[::-1]
 
 
 # --- (7a), (8), (13)-(14), (16)-(17) -------------------------------------------------------------------
 
 
 def arm_kinematics(geom: ArmGeometry, base: BaseMotion, motion: ArmMotion) -> ArmKinematics:
-    """Direct-path kinematics, Jacobians and their time derivatives for one arm.
+    """Direct-path kinematics, accelerations and (on demand) Jacobians for one arm.
+
+    The positions (7a), angular velocities (8) and accelerations (16)-(17) are the
+    direct-path sums over j <= i, taken as cumulative sums over the chain. (16)-(17)
+    are summed term by term, ``Rddot_Ci = Rddot_C0 + sum_j d^2/dt^2 (each term of 7a)``,
+    which is ``Jd_L nu + J_L nudot`` without forming the ``(P, 3, 6 + P)`` matrices:
+    those are built from the same sums, as (13)-(14) print them, only when the result's
+    ``J_L``, ``J_A``, ``Jd_L`` or ``Jd_A`` is read.
 
     Args:
         geom: The arm's geometry.
@@ -228,38 +264,74 @@ def arm_kinematics(geom: ArmGeometry, base: BaseMotion, motion: ArmMotion) -> Ar
     if motion.q.shape != (P,):
         raise ParameterError(f"{geom.name}.q", motion.q.shape, f"must have shape ({P},) for arm {geom.name!r}")
     q, qdot, qddot = motion.q, motion.qdot, motion.qddot
-    delta = geom.prismatic.astype(float)  # delta_j
-    Delta = 1.0 - delta  # Delta_j
+    delta, Delta = geom.delta, geom.Delta  # delta_j, Delta_j
+    R0, omega0, omegadot0 = base.rotation, base.nu[3:], base.nudot[3:]
 
-    # link orientations along the chain (the only sequential part)
-    R0 = base.rotation
-    rotations = np.empty((P, 3, 3))
-    z = np.empty((P, 3))
-    R_parent = R0
+    # link orientations along the chain (the only sequential part): R_j = R_{j-1} E_j exp(Delta_j q_j [z_j]x)
+    EK, EK2 = geom.turn_terms  # Rodrigues: E exp(t [z]x) = E + sin(t) E [z]x + (1 - cos(t)) E [z]x^2
+    angle = (Delta * q)[:, None, None]  # prismatic joints do not turn
+    turns = geom.placement_rotations + np.sin(angle) * EK + (1.0 - np.cos(angle)) * EK2
+    frames = np.empty((P + 1, 3, 3))  # [R_0 (base), R_1, ..., R_P]
+    frames[0] = R0
     for j in range(P):
-        R_joint = R_parent @ geom.placement_rotations[j]
-        z[j] = R_joint @ geom.axes[j]
-        rotations[j] = R_joint if delta[j] else R_joint @ _axis_rotation(geom.axes[j], q[j])
-        R_parent = rotations[j]
+        frames[j + 1] = frames[j] @ turns[j]
+    rotations = frames[1:]
+    z = (frames[:-1] @ geom.axes_in_parent[:, :, None])[:, :, 0]  # z_j is fixed in link j-1
 
     # body-fixed vectors in the world frame
     r0 = R0 @ geom.r0_body  # r_0
-    l = np.einsum("jab,jb->ja", rotations, geom.l_body)  # noqa: E741  l_j
-    r = np.einsum("jab,jb->ja", rotations, geom.r_body)  # r_j
+    lr = rotations @ geom.lr_body
+    l, r = lr[:, :, 0], lr[:, :, 1]  # noqa: E741  l_j, r_j
     slide = (delta * q)[:, None] * z  # delta_j q_j z_j
 
-    omega0 = base.nu[3:]
-    omega = omega0 + np.cumsum((Delta * qdot)[:, None] * z, axis=0)  # (8)
-    omega_parent = np.vstack([omega0, omega[:-1]])
-    zdot = _cross(omega_parent, z)  # z_j is fixed in link j-1
+    # (8): omega_i = omega_0 + sum_{j<=i} Delta_j qdot_j z_j; rows [omega_0, omega_1, ..., omega_P]
+    w = np.cumsum(np.vstack([omega0, (Delta * qdot)[:, None] * z]), axis=0)
+    omega, omega_parent = w[1:], w[:-1]
+    zdot = _cross(omega_parent, z)
+    # (17): omegadot_i = omegadot_0 + sum_{j<=i} Delta_j (qddot_j z_j + qdot_j zdot_j)
+    wd = np.cumsum(np.vstack([omegadot0, Delta[:, None] * (qddot[:, None] * z + qdot[:, None] * zdot)]), axis=0)
+    alpha, alpha_parent = wd[1:], wd[:-1]
 
-    # (7a): R_Ci = R_C0 + r_0 + sum_{j<=i} [(Delta_ij r_j - l_j) + delta_j q_j z_j]
+    # (7a): R_Ci = R_C0 + r_0 + sum_{j<=i} [(Delta_ij r_j - l_j) + delta_j q_j z_j], i.e. C_{j-1} to C_j
+    # is the step s_j = r_{j-1} - l_j + delta_j q_j z_j, with r_{j-1} := r_0 for j = 1
+    r_parent = np.vstack([r0, r[:-1]])
+    R_C = base.position + np.cumsum(r_parent - l + slide, axis=0)
+
+    # (16): Rddot_Ci = Rddot_C0 + sum_{j<=i} d^2 s_j/dt^2. A vector u fixed in a body turning at
+    # omega has u'' = omegadot x u + omega x (omega x u): r_{j-1} in link j-1, l_j in link j,
+    # z_j in link j-1, so (delta_j q_j z_j)'' = delta_j (qddot_j z_j + 2 qdot_j zdot_j + q_j zddot_j)
+    rdd_parent = _cross(alpha_parent, r_parent) + _cross(omega_parent, _cross(omega_parent, r_parent))
+    ldd = _cross(alpha, l) + _cross(omega, _cross(omega, l))
+    step_dd = rdd_parent - ldd
+    if geom.any_prismatic:
+        zddot = _cross(alpha_parent, z) + _cross(omega_parent, zdot)
+        step_dd += delta[:, None] * (qddot[:, None] * z + 2.0 * qdot[:, None] * zdot + q[:, None] * zddot)
+    a_C = base.nudot[:3] + np.cumsum(step_dd, axis=0)
+
+    # joint e's origin (on link e) and the lever from C_i to joint i+1 (correction 2)
+    joints = R_C + l
+    rt = r.copy()
+    rt[:-1] += slide[1:]
+    inertias = rotations @ geom.inertias @ rotations.transpose(0, 2, 1)  # R I R^T
+    return ArmKinematics(
+        R_C=R_C, rotations=rotations, omega=omega, z=z, joints=joints, tip=R_C[-1] + r[-1],
+        r0=r0, l=l, r=r, rt=rt, a_C=a_C, alpha=alpha, inertias=inertias,
+        _jacobians=partial(_jacobians, geom, q, qdot, omega0, r0, l, r, z, zdot, omega),
+    )  # fmt: skip
+
+
+def _jacobians(geom, q, qdot, omega0, r0, l, r, z, zdot, omega):  # noqa: E741
+    """``(J_L, J_A, Jd_L, Jd_A)`` (13)-(14) and their time derivatives, each ``(P, 3, 6 + P)``,
+    from the direct-path vectors of :func:`arm_kinematics` (world frame)."""
+    P = geom.n_joints
+    delta, Delta = geom.delta, geom.Delta
+    slide = (delta * q)[:, None] * z  # delta_j q_j z_j
+
+    # (7a)'s terms a_ij = Delta_ij r_j - l_j + delta_j q_j z_j (j <= i), and their rates:
+    # body-fixed vectors turn with their link
     lower = np.tril(np.ones((P, P)))  # [i, j] = 1 for j <= i
     strict = np.tril(np.ones((P, P)), -1)  # Delta_ij restricted to j <= i
     a_ij = strict[:, :, None] * r[None] + lower[:, :, None] * (slide - l)[None]  # (P, P, 3)
-    R_C = base.position + r0 + a_ij.sum(axis=1)
-
-    # d/dt of the direct-path terms: body-fixed vectors turn with their link
     rdot, ldot = _cross(omega, r), _cross(omega, l)
     slidedot = (delta * qdot)[:, None] * z + (delta * q)[:, None] * zdot
     ad_ij = strict[:, :, None] * rdot[None] + lower[:, :, None] * (slidedot - ldot)[None]
@@ -287,22 +359,7 @@ def arm_kinematics(geom: ArmGeometry, base: BaseMotion, motion: ArmMotion) -> Ar
     J_A = np.concatenate([zero, eye, Jq], axis=2)  # (14)
     Jd_L = np.concatenate([zero, J1d, J2d], axis=2)
     Jd_A = np.concatenate([zero, zero, Jqd], axis=2)
-
-    nu = np.concatenate([base.nu, qdot])
-    nudot = np.concatenate([base.nudot, qddot])
-    a_C = Jd_L @ nu + J_L @ nudot  # (16)
-    alpha = Jd_A @ nu + J_A @ nudot  # (17)
-
-    # joint e's origin (on link e) and the lever from C_i to joint i+1 (correction 2)
-    joints = R_C + l
-    rt = r.copy()
-    rt[:-1] += slide[1:]
-    inertias = rotations @ geom.inertias @ np.transpose(rotations, (0, 2, 1))  # R I R^T
-    return ArmKinematics(
-        R_C=R_C, rotations=rotations, omega=omega, z=z, joints=joints, tip=R_C[-1] + r[-1],
-        r0=r0, l=l, r=r, rt=rt, J_L=J_L, J_A=J_A, Jd_L=Jd_L, Jd_A=Jd_A, a_C=a_C, alpha=alpha,
-        inertias=inertias,
-    )  # fmt: skip
+    return J_L, J_A, Jd_L, Jd_A
 
 
 # --- (18)-(20) -------------------------------------------------------------------------------------------
@@ -324,30 +381,30 @@ def arm_wrenches(
     """
     g = np.asarray(gravity, dtype=float)
     kin = arm_kinematics(geom, base, motion)
-    P = geom.n_joints
     m = geom.masses
     f_ee, n_ee = motion.ee_force, motion.ee_moment
 
-    # (18): f_e = f_{P+1} - M_e g + sum_{i=e..P} m_i (Jd_L,i nu + J_L,i nudot)
-    M_e = np.cumsum(m[::-1])[::-1]
-    f = f_ee - M_e[:, None] * g + np.cumsum((m[:, None] * kin.a_C)[::-1], axis=0)[::-1]
+    # (18): f_e = f_{P+1} - M_e g + sum_{i=e..P} m_i (Jd_L,i nu + J_L,i nudot) = f_{P+1} + sum_{i>=e} m_i D_i
+    # with Jd_L,i nu + J_L,i nudot = a_Ci and M_e = sum_{i>=e} m_i, D_i = a_Ci - g as in (19)
+    mD = m[:, None] * (kin.a_C - g)  # m_i D_i
+    mD_outboard = _suffix_sum(mD)  # sum_{i>=e} m_i D_i
+    f = f_ee + mD_outboard
 
     # (19): n_e = n_{P+1} + P_EE/e x f_{P+1} + sum_{i>=e} Q_i D
     #             + sum_{i>=e} [I_i Jd_A,i nu + I_i J_A,i nudot + (J_A,i nu) x I_i (J_A,i nu)]
+    # with J_A nu = omega, Jd_A nu + J_A nudot = alpha, D = [D_1; ...; D_P], D_k = a_Ck - g, and
+    # Q_i = [0 ... 0, m_i [-l_i]x, m_{i+1} [r_i - l_i]x, ..., m_P [r_i - l_i]x] (blocks k = 1..P), so
+    # Q_i D = (-l_i) x m_i D_i + (r_i - l_i) x sum_{k>i} m_k D_k
     arm_i = kin.rt - kin.l  # r_i - l_i (joint i to joint i+1), with correction 2
-    P_EE = np.cumsum(arm_i[::-1], axis=0)[::-1]  # P_EE/e
-    D = (kin.a_C - g).reshape(3 * P)  # D (3P,)
-    Q = np.zeros((P, 3, P, 3))  # Q_i, 3 x 3P, blocks k = 1..P
-    upper = np.triu(np.ones((P, P)), 1)  # [i, k] = 1 for k > i
-    Q += upper[:, None, :, None] * np.einsum("k,iab->iakb", m, skew(arm_i))
-    Q[np.arange(P), :, np.arange(P), :] = m[:, None, None] * skew(-kin.l)
-    QD = Q.reshape(P, 3, 3 * P) @ D
-    Iw = np.einsum("iab,ib->ia", kin.inertias, kin.omega)
-    euler = np.einsum("iab,ib->ia", kin.inertias, kin.alpha) + _cross(kin.omega, Iw)
-    n = n_ee + _cross(P_EE, f_ee) + np.cumsum((QD + euler)[::-1], axis=0)[::-1]
+    P_EE = _suffix_sum(arm_i)  # P_EE/e
+    QD = _cross(-kin.l, mD)
+    QD[:-1] += _cross(arm_i[:-1], mD_outboard[1:])  # sum_{k>i} m_k D_k is mD_outboard[i + 1]
+    I_omega_alpha = kin.inertias @ np.stack([kin.omega, kin.alpha], axis=-1)  # [I_i omega_i, I_i alpha_i]
+    euler = I_omega_alpha[:, :, 1] + _cross(kin.omega, I_omega_alpha[:, :, 0])
+    n = n_ee + _cross(P_EE, f_ee) + _suffix_sum(QD + euler)
 
     # (20): tau_e = n_e . z_e (revolute), f_e . z_e (prismatic)
-    tau = np.where(geom.prismatic, np.einsum("ia,ia->i", f, kin.z), np.einsum("ia,ia->i", n, kin.z))
+    tau = (np.where(geom.prismatic[:, None], f, n) * kin.z).sum(axis=1)
     return ArmWrenches(name=geom.name, f=f, n=n, tau=tau, kinematics=kin)
 
 
@@ -368,10 +425,17 @@ def interaction_wrenches(
 
 
 def base_motion_from_pinocchio(q: np.ndarray, v: np.ndarray, a: np.ndarray) -> BaseMotion:
-    """:class:`BaseMotion` from a free-flyer model's ``q``, ``v``, ``a`` (via :mod:`swmr.frames`)."""
-    nu = nu_from_v(q, v)
-    nudot = nudot_from_a(q, v, a)
-    return BaseMotion(position=np.asarray(q[:3], dtype=float), rotation=base_rotation(q), nu=nu[:6], nudot=nudot[:6])
+    """:class:`BaseMotion` from a free-flyer model's ``q``, ``v``, ``a`` (via :mod:`swmr.frames`).
+
+    The base part of :func:`~swmr.frames.nu_from_v` and :func:`~swmr.frames.nudot_from_a`, with
+    the same operations on one base rotation: ``[R v_lin; R v_ang]`` and
+    ``[R (a_lin + v_ang x v_lin); R a_ang]``.
+    """
+    q, v, a = (np.asarray(x, dtype=float) for x in (q, v, a))
+    R = base_rotation(q)
+    nu = np.concatenate([R @ v[0:3], R @ v[3:6]])
+    nudot = np.concatenate([R @ (a[0:3] + _cross(v[3:6], v[0:3])), R @ a[3:6]])
+    return BaseMotion(position=q[:3], rotation=R, nu=nu, nudot=nudot)
 
 
 def arm_motion_from_pinocchio(
