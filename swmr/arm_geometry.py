@@ -166,9 +166,15 @@ class ArmGeometry:
         return _frozen(E @ K), _frozen(E @ (K @ K))
 
     @cached_property
-    def lr_body(self) -> np.ndarray:
-        """``[l_j, r_j]`` side by side, link j frame, ``(P, 3, 2)`` [m]: one matmul turns both."""
-        return _frozen(np.stack([self.l_body, self.r_body], axis=-1))
+    def body_vectors(self) -> np.ndarray:
+        """The body-fixed vectors of the closed form, by body k = 0 (the base), 1..P (the links):
+        row k is ``[l_k, r_k, E_{k+1} z_{k+1}]`` in body k's frame, with ``l_0 = 0``, ``r_0`` the
+        base's (C0 to joint 1) and ``z_{P+1} = 0``; shape ``(P + 1, 3, 3)`` [m, m, -]."""
+        U = np.zeros((self.n_joints + 1, 3, 3))
+        U[0, 1] = self.r0_body
+        U[1:, 0], U[1:, 1] = self.l_body, self.r_body
+        U[:-1, 2] = self.axes_in_parent
+        return _frozen(U)
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:

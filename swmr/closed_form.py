@@ -6,8 +6,11 @@ the Jacobians ``(J_Ci)_L`` and ``(J_i)_A`` (13)-(14) and their time derivatives
 (derived analytically from the same direct-path sums), the accelerations
 (16)-(17), the joint forces and couples f_e, n_e (18)-(19) with ``P_EE/e``,
 ``Q_i`` and ``D`` as in the paper, ``W_1 = [n_1; f_1]`` (5a) and the joint
-torques (20). It uses numpy only: no Pinocchio algorithm (the geometry comes
-from :mod:`swmr.arm_geometry`; Pinocchio's q, v, a convert through
+torques (20). The accelerations are the direct-path sums' second derivatives,
+equal to (16)-(17)'s ``Jd nu + J nudot``: the wrench never forms the Jacobian
+matrices, which :class:`ArmKinematics` builds when one is read. It uses numpy
+only: no Pinocchio algorithm (the geometry comes from :mod:`swmr.arm_geometry`;
+Pinocchio's q, v, a convert through
 :mod:`swmr.frames`).
 
 Conventions (the paper's): every vector is in the inertial (world) frame.
@@ -276,45 +279,43 @@ def arm_kinematics(geom: ArmGeometry, base: BaseMotion, motion: ArmMotion) -> Ar
     for j in range(P):
         frames[j + 1] = frames[j] @ turns[j]
     rotations = frames[1:]
-    z = (frames[:-1] @ geom.axes_in_parent[:, :, None])[:, :, 0]  # z_j is fixed in link j-1
 
-    # body-fixed vectors in the world frame
-    r0 = R0 @ geom.r0_body  # r_0
-    lr = rotations @ geom.lr_body
-    l, r = lr[:, :, 0], lr[:, :, 1]  # noqa: E741  l_j, r_j
-    slide = (delta * q)[:, None] * z  # delta_j q_j z_j
+    # every body-fixed vector in the world frame at once: body k = 0 (base), 1..P (links) carries
+    # [l_k, r_k, z_{k+1}] (l_0 = 0, r_0 = C0 to joint 1, z_{P+1} = 0; z_j is fixed in link j-1)
+    V = geom.body_vectors @ frames.transpose(0, 2, 1)  # (P + 1, 3, 3): row k = R_k u for each u
+    r0, l, r, z = V[0, 1], V[1:, 0], V[1:, 1], V[:-1, 2]  # noqa: E741  r_0, l_j, r_j, z_j
 
     # (8): omega_i = omega_0 + sum_{j<=i} Delta_j qdot_j z_j; rows [omega_0, omega_1, ..., omega_P]
     w = np.cumsum(np.vstack([omega0, (Delta * qdot)[:, None] * z]), axis=0)
-    omega, omega_parent = w[1:], w[:-1]
-    zdot = _cross(omega_parent, z)
+    omega = w[1:]
+    Vdot = _cross(w[:, None], V)  # a vector u fixed in body k has udot = omega_k x u
+    zdot = Vdot[:-1, 2]
     # (17): omegadot_i = omegadot_0 + sum_{j<=i} Delta_j (qddot_j z_j + qdot_j zdot_j)
     wd = np.cumsum(np.vstack([omegadot0, Delta[:, None] * (qddot[:, None] * z + qdot[:, None] * zdot)]), axis=0)
-    alpha, alpha_parent = wd[1:], wd[:-1]
+    alpha = wd[1:]
+    Vddot = _cross(wd[:, None], V) + _cross(w[:, None], Vdot)  # u'' = omegadot_k x u + omega_k x udot
 
-    # (7a): R_Ci = R_C0 + r_0 + sum_{j<=i} [(Delta_ij r_j - l_j) + delta_j q_j z_j], i.e. C_{j-1} to C_j
-    # is the step s_j = r_{j-1} - l_j + delta_j q_j z_j, with r_{j-1} := r_0 for j = 1
-    r_parent = np.vstack([r0, r[:-1]])
-    R_C = base.position + np.cumsum(r_parent - l + slide, axis=0)
-
-    # (16): Rddot_Ci = Rddot_C0 + sum_{j<=i} d^2 s_j/dt^2. A vector u fixed in a body turning at
-    # omega has u'' = omegadot x u + omega x (omega x u): r_{j-1} in link j-1, l_j in link j,
-    # z_j in link j-1, so (delta_j q_j z_j)'' = delta_j (qddot_j z_j + 2 qdot_j zdot_j + q_j zddot_j)
-    rdd_parent = _cross(alpha_parent, r_parent) + _cross(omega_parent, _cross(omega_parent, r_parent))
-    ldd = _cross(alpha, l) + _cross(omega, _cross(omega, l))
-    step_dd = rdd_parent - ldd
+    # (7a): R_Ci = R_C0 + r_0 + sum_{j<=i} [(Delta_ij r_j - l_j) + delta_j q_j z_j], walked joint by
+    # joint: joint j+1 = joint j + (r_j - l_j) + delta_{j+1} q_{j+1} z_{j+1} from joint 0 := C0, then
+    # R_Cj = joint j - l_j; the last step (r_P - l_P) ends at the tip.
+    # (16): Rddot_Ci = the same sums of second derivatives, with
+    # (delta_j q_j z_j)'' = delta_j (qddot_j z_j + 2 qdot_j zdot_j + q_j zddot_j)
+    step = V[:, 1] - V[:, 0]
+    step_dd = Vddot[:, 1] - Vddot[:, 0]
+    rt = r.copy()  # the lever from C_i to joint i+1 (correction 2): r_i + delta_{i+1} q_{i+1} z_{i+1}
     if geom.any_prismatic:
-        zddot = _cross(alpha_parent, z) + _cross(omega_parent, zdot)
-        step_dd += delta[:, None] * (qddot[:, None] * z + 2.0 * qdot[:, None] * zdot + q[:, None] * zddot)
-    a_C = base.nudot[:3] + np.cumsum(step_dd, axis=0)
+        slide = (delta * q)[:, None] * z  # delta_j q_j z_j
+        step[:-1] += slide
+        step_dd[:-1] += delta[:, None] * (qddot[:, None] * z + 2.0 * qdot[:, None] * zdot + q[:, None] * Vddot[:-1, 2])
+        rt[:-1] += slide[1:]
+    points = base.position + np.cumsum(step, axis=0)  # joints 1..P (origin of joint e, on link e), tip
+    joints = points[:-1]
+    R_C = joints - l
+    a_C = base.nudot[:3] + np.cumsum(step_dd, axis=0)[:-1] - Vddot[1:, 0]
 
-    # joint e's origin (on link e) and the lever from C_i to joint i+1 (correction 2)
-    joints = R_C + l
-    rt = r.copy()
-    rt[:-1] += slide[1:]
     inertias = rotations @ geom.inertias @ rotations.transpose(0, 2, 1)  # R I R^T
     return ArmKinematics(
-        R_C=R_C, rotations=rotations, omega=omega, z=z, joints=joints, tip=R_C[-1] + r[-1],
+        R_C=R_C, rotations=rotations, omega=omega, z=z, joints=joints, tip=points[-1],
         r0=r0, l=l, r=r, rt=rt, a_C=a_C, alpha=alpha, inertias=inertias,
         _jacobians=partial(_jacobians, geom, q, qdot, omega0, r0, l, r, z, zdot, omega),
     )  # fmt: skip
@@ -387,21 +388,20 @@ def arm_wrenches(
     # (18): f_e = f_{P+1} - M_e g + sum_{i=e..P} m_i (Jd_L,i nu + J_L,i nudot) = f_{P+1} + sum_{i>=e} m_i D_i
     # with Jd_L,i nu + J_L,i nudot = a_Ci and M_e = sum_{i>=e} m_i, D_i = a_Ci - g as in (19)
     mD = m[:, None] * (kin.a_C - g)  # m_i D_i
-    mD_outboard = _suffix_sum(mD)  # sum_{i>=e} m_i D_i
-    f = f_ee + mD_outboard
+    f = f_ee + _suffix_sum(mD)
 
     # (19): n_e = n_{P+1} + P_EE/e x f_{P+1} + sum_{i>=e} Q_i D
     #             + sum_{i>=e} [I_i Jd_A,i nu + I_i J_A,i nudot + (J_A,i nu) x I_i (J_A,i nu)]
-    # with J_A nu = omega, Jd_A nu + J_A nudot = alpha, D = [D_1; ...; D_P], D_k = a_Ck - g, and
-    # Q_i = [0 ... 0, m_i [-l_i]x, m_{i+1} [r_i - l_i]x, ..., m_P [r_i - l_i]x] (blocks k = 1..P), so
-    # Q_i D = (-l_i) x m_i D_i + (r_i - l_i) x sum_{k>i} m_k D_k
+    # with J_A nu = omega, Jd_A nu + J_A nudot = alpha, D = [D_1; ...; D_P], D_k = a_Ck - g,
+    # Q_i = [0 ... 0, m_i [-l_i]x, m_{i+1} [r_i - l_i]x, ..., m_P [r_i - l_i]x] (blocks k = 1..P) and
+    # P_EE/e = sum_{i>=e} (r_i - l_i). Grouping the (r_i - l_i) x terms of link i:
+    # (r_i - l_i) x (f_{P+1} + sum_{k>i} m_k D_k) = (r_i - l_i) x f_{i+1} by (18), so
+    # n_e = n_{P+1} + sum_{i>=e} [(r_i - l_i) x f_{i+1} + (-l_i) x m_i D_i + I_i alpha_i + omega_i x I_i omega_i]
     arm_i = kin.rt - kin.l  # r_i - l_i (joint i to joint i+1), with correction 2
-    P_EE = _suffix_sum(arm_i)  # P_EE/e
-    QD = _cross(-kin.l, mD)
-    QD[:-1] += _cross(arm_i[:-1], mD_outboard[1:])  # sum_{k>i} m_k D_k is mD_outboard[i + 1]
+    f_next = np.vstack([f[1:], f_ee])  # f_{i+1}
     I_omega_alpha = kin.inertias @ np.stack([kin.omega, kin.alpha], axis=-1)  # [I_i omega_i, I_i alpha_i]
     euler = I_omega_alpha[:, :, 1] + _cross(kin.omega, I_omega_alpha[:, :, 0])
-    n = n_ee + _cross(P_EE, f_ee) + _suffix_sum(QD + euler)
+    n = n_ee + _suffix_sum(_cross(arm_i, f_next) + _cross(-kin.l, mD) + euler)
 
     # (20): tau_e = n_e . z_e (revolute), f_e . z_e (prismatic)
     tau = (np.where(geom.prismatic[:, None], f, n) * kin.z).sum(axis=1)

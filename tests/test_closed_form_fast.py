@@ -50,7 +50,7 @@ def test_wrench_kinematics_still_give_jacobians(rng):
 
 def test_geometry_constants_are_read_only():
     geom = arm_geometry_from_params(PAPER.arms[0])
-    for a in (geom.delta, geom.Delta, geom.axes_in_parent, geom.lr_body, *geom.turn_terms):
+    for a in (geom.delta, geom.Delta, geom.axes_in_parent, geom.body_vectors, *geom.turn_terms):
         assert not a.flags.writeable
 
 
