@@ -2,7 +2,8 @@
 
 Run: ``python benchmarks/bench_wrench.py [--repeat N]``. Prints a table per robot:
 the closed form (eqs 7a-20 for every arm, from Pinocchio's q, v, a through
-swmr.frames), its kinematics part alone, and ``pinocchio.rnea`` on the whole
+swmr.frames), its kinematics part and q, v, a conversion alone, the kinematics
+with the Jacobian matrices read (built on demand), and ``pinocchio.rnea`` on the whole
 robot (which gives every joint's wrench and torque at once), at the same
 random states. Times are the median over ``--repeat`` rounds of 200 states.
 """
@@ -54,6 +55,15 @@ def bench(name, model, geoms, *, n_states=200, repeat=7, seed=0):
         base = base_motion_from_pinocchio(q, v, a)
         return [arm_kinematics(x.geometry, base, arm_motion_from_pinocchio(x.idx_q, x.idx_v, q, v, a)) for x in arms]
 
+    def conversions_only(q, v, a):
+        base = base_motion_from_pinocchio(q, v, a)
+        return base, [arm_motion_from_pinocchio(x.idx_q, x.idx_v, q, v, a) for x in arms]
+
+    def with_jacobians(q, v, a):
+        base = base_motion_from_pinocchio(q, v, a)
+        kins = [arm_kinematics(x.geometry, base, arm_motion_from_pinocchio(x.idx_q, x.idx_v, q, v, a)) for x in arms]
+        return [k.J_L for k in kins]
+
     def rnea(q, v, a):
         return pin.rnea(model, data, q, v, a)
 
@@ -65,13 +75,15 @@ def bench(name, model, geoms, *, n_states=200, repeat=7, seed=0):
     rows = [
         ("closed form, all arms (7a)-(20)", _time_per_call(closed_form, states, repeat)),
         ("  of which kinematics (7a)-(17)", _time_per_call(kinematics_only, states, repeat)),
+        ("  of which q, v, a to Base/ArmMotion", _time_per_call(conversions_only, states, repeat)),
+        ("kinematics + Jacobians (13)-(14) read", _time_per_call(with_jacobians, states, repeat)),
         ("pinocchio.rnea, whole robot", _time_per_call(rnea, states, repeat)),
         ("rnea + forwardKinematics + f to world", _time_per_call(rnea_and_world_wrenches, states, repeat)),
     ]
     dofs = "+".join(str(x.geometry.n_joints) for x in arms)
     print(f"\n{name}: nv = {model.nv}, arms {dofs} DOF, {n_states} states x {repeat} rounds")
     print(f"  {'evaluation':<40} {'us/call':>10} {'x rnea':>8}")
-    ref = rows[2][1]
+    ref = next(us for label, us in rows if label.startswith("pinocchio.rnea"))
     for label, us in rows:
         print(f"  {label:<40} {us:>10.1f} {us / ref:>8.1f}")
     return rows
