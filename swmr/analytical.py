@@ -61,7 +61,7 @@ import numpy as np
 import pandas as pd
 
 from swmr.arm_geometry import arm_geometry_from_params
-from swmr.closed_form import ArmMotion, BaseMotion, arm_kinematics, arm_wrenches
+from swmr.closed_form import ArmMotion, BaseMotion, arm_kinematics, arm_wrenches, skew
 from swmr.errors import EquilibriumNotFound, SimulationDiverged
 from swmr.forces import CourseKeeper, suspension_force, suspension_preload, tire_force
 from swmr.frames import a_from_nudot, rotation_from_euler_xyz
@@ -100,10 +100,6 @@ def euler_rate_matrix(psi: float, psidot: float = 0.0) -> tuple[np.ndarray, np.n
     return E, Ed
 
 
-def _skew(a: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-
-
 def wrench_affine(geom, base: BaseMotion, motion: ArmMotion, *, gravity: np.ndarray):
     """The closed-form wrench (18)-(19) as an affine function of the base acceleration.
 
@@ -134,9 +130,9 @@ def wrench_affine(geom, base: BaseMotion, motion: ArmMotion, *, gravity: np.ndar
     A_n = np.einsum("iab,ibc->ac", kin.inertias, JA)
     P = geom.n_joints
     for i in range(P):
-        A_n += m[i] * _skew(-kin.l[i]) @ JL[i]  # Q_ii
+        A_n += m[i] * skew(-kin.l[i]) @ JL[i]  # Q_ii
         for k in range(i + 1, P):
-            A_n += m[k] * _skew(arm_i[i]) @ JL[k]  # Q_ik, k > i
+            A_n += m[k] * skew(arm_i[i]) @ JL[k]  # Q_ik, k > i
     return W0, A_f, A_n
 
 
@@ -244,7 +240,7 @@ class AnalyticalModel:
         An = np.zeros((3, 6))
         for gm, mo in zip(self.geoms, motions):
             W0, dfdu, dndu = wrench_affine(gm, BaseMotion(pos, Rb, nu, np.zeros(6)), mo, gravity=self.gvec)
-            lever = _skew(W0.kinematics.joints[0] - pos)
+            lever = skew(W0.kinematics.joints[0] - pos)
             f0 += W0.f[0]
             n0 += W0.n[0] + lever @ W0.f[0]
             Af += dfdu
