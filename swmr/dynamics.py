@@ -99,7 +99,7 @@ class RobotDynamics:
         self._zero3 = np.zeros(3)
         self.wheel_joint = [robot.wheels[w].joint.joint_id for w in WHEEL_NAMES]
         self.r_w = np.array(self.params.wheel.positions)  # (4, 3) base frame
-        self._r_w = self.r_w.tolist()
+        self._r_w = self.r_w.tolist()  # the same, as floats for the scalar hot path (_forces)
         self.radius = self.params.wheel.radius
         self.k_s = self.params.suspension.stiffness
         self.c_s = self.params.suspension.damping
@@ -124,7 +124,7 @@ class RobotDynamics:
 
         q_home = robot.home_configuration()
         self.preload = suspension_preload(self.params, self._sprung_com_xy(q_home))
-        self._preload = self.preload.tolist()
+        self._preload = self.preload.tolist()  # as floats for _forces
         M = pin.crba(model, self.data, q_home)
         self.keeper = CourseKeeper(scenario.maneuver.keeper, robot.total_mass, float(M[5, 5]))
         self.speed = scenario.maneuver.speed

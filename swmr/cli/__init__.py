@@ -1,6 +1,7 @@
 """The ``swmr`` command line: ``swmr model | simulate | verify | view``.
 
-Each sub-command lives in its own module of this package and is registered here.
+Each sub-command lives in its own module of this package (heavy imports inside the
+command, so ``swmr --help`` stays quick) and is registered here.
 """
 
 from __future__ import annotations
@@ -9,7 +10,7 @@ import logging
 
 import click
 
-from swmr.cli.model_cmd import model_cmd
+from swmr.cli import model_cmd, simulate_cmd, verify_cmd, view_cmd  # the modules (not shadowed)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -21,25 +22,5 @@ def main(verbose: int) -> None:
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
 
 
-main.add_command(model_cmd)
-
-
-def _register_optional() -> None:
-    """Sub-commands added by later modules; each registers itself if present."""
-    import importlib
-
-    for module, name in (
-        ("swmr.cli.simulate_cmd", "simulate_cmd"),
-        ("swmr.cli.verify_cmd", "verify_group"),
-        ("swmr.cli.view_cmd", "view_cmd"),
-    ):
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as err:
-            if err.name != module:
-                raise
-            continue
-        main.add_command(getattr(mod, name))
-
-
-_register_optional()
+for command in (model_cmd.model_cmd, simulate_cmd.simulate_cmd, verify_cmd.verify_group, view_cmd.view_cmd):
+    main.add_command(command)
