@@ -146,9 +146,23 @@ def tire_modes(params: RobotParams) -> dict[str, float]:
 class Integrator:
     """RK4 (Munthe-Kaas) stepping of a :class:`RobotDynamics`."""
 
+    engine = "python"
+    """The readable reference path: :class:`swmr.dynamics.RobotDynamics` in plain Python."""
+
     def __init__(self, dyn: RobotDynamics):
         self.dyn = dyn
         self.model = dyn.model
+
+    def describe(self) -> dict:
+        """What ``result.info`` records of the engine: ``{"engine": "python"}`` (plus, from a
+        compiled integrator that fell back to this one, why)."""
+        return {"engine": self.engine}
+
+    def rates(self, t: float, q: np.ndarray, v: np.ndarray, z=None):
+        """``(dv/dt, dz/dt)`` at (t, q, v) and slip states ``z`` (None: paper traction, and dz/dt None)."""
+        if z is None:
+            return self.dyn.acceleration(t, q, v), None
+        return self.dyn.derivative(t, q, v, z)
 
     def _tangent(self, xi: np.ndarray, v: np.ndarray) -> np.ndarray:
         """d(xi)/dt for q = q_n (+) xi moving with velocity v (base: Jlog6 v)."""
@@ -191,6 +205,27 @@ class Integrator:
         if z is None:
             return q_new, v_new
         return q_new, v_new, z + (h / 6.0) * (dz1 + 2.0 * dz2 + 2.0 * dz3 + dz4)
+
+
+ENGINES = ("compiled", "python")
+"""The values of ``simulate(engine=...)``."""
+
+
+def make_integrator(dyn: RobotDynamics, engine: str | None = None):
+    """The RK4 integrator of ``dyn`` on ``engine`` (:data:`ENGINES`; None: ``"compiled"``).
+
+    ``"compiled"`` gives :class:`swmr.compiled.CompiledIntegrator` when it supports the
+    scenario (its terrain, manoeuvre and robot), else this module's :class:`Integrator`
+    with the reason in its ``describe()``; ``"python"`` always the latter.
+    """
+    engine = "compiled" if engine is None else engine
+    if engine not in ENGINES:
+        raise ParameterError("engine", engine, f"must be one of {ENGINES}")
+    if engine == "python":
+        return Integrator(dyn)
+    from swmr.compiled import compiled_integrator
+
+    return compiled_integrator(dyn, Integrator)
 
 
 # --- output ---------------------------------------------------------------------------------------
@@ -437,6 +472,7 @@ def simulate(
     initial_state: tuple[np.ndarray, np.ndarray] | None = None,
     sink=None,
     stop: StopRequest | None = None,
+    engine: str | None = None,
 ) -> Result:
     """Simulate ``scenario`` (default: the paper's) and return its :class:`Result`.
 
@@ -458,6 +494,10 @@ def simulate(
             ``partial`` of the errors) then holds no samples, only ``info``.
         stop: A :class:`StopRequest` installed by the caller (e.g. for SIGINT and SIGTERM);
             default: one for SIGINT, installed during the run.
+        engine: ``"compiled"`` (default): the numba hot path of :mod:`swmr.compiled` where it
+            supports the scenario, else the Python path; ``"python"``: the readable reference
+            (:mod:`swmr.dynamics`). ``result.info["engine"]`` says which ran, and why not the
+            compiled one; the two agree to 1e-12 (``tests/test_compiled.py``).
 
     Raises:
         StepTooLarge: If ``dt`` cannot resolve the wheel mode.
@@ -474,7 +514,7 @@ def simulate(
     scenario = scenario.replace(**changes) if changes else scenario  # validates dt, output_dt, duration
     robot = robot if robot is not None else build_robot(scenario.robot)
     dyn = RobotDynamics(robot, scenario)
-    integ = Integrator(dyn)
+    integ = make_integrator(dyn, engine)
     if initial_state is not None:
         q, v = _checked_state(robot, *initial_state)
     else:
@@ -513,6 +553,7 @@ def _run(scenario, dyn, integ, q, v, progress, sink, stop: StopRequest) -> Resul
             "wall_time": wall, "real_time_factor": sim / wall if wall > 0 else math.inf,
             "us_per_step": 1e6 * wall / steps if steps else 0.0,
             "start_time": start_time, "end_time": utc_now(), "checks": monitor.entries(),
+            **integ.describe(),
         }
 
     try:
@@ -530,10 +571,9 @@ def _run(scenario, dyn, integ, q, v, progress, sink, stop: StopRequest) -> Resul
             if tires:  # the driver, once per step, its command held over the step
                 inputs = dyn.driver_inputs(t, q, v)
                 dyn.apply_command(dyn.driver.command(inputs), v)
-                ev = dyn.evaluate(t, q, v, z)
-            else:
-                ev = dyn.evaluate(t, q, v)
-            if k % every == 0:
+            if k % every == 0:  # a sample: everything at (t, q, v); else only the rates the step needs
+                ev = dyn.evaluate(t, q, v, z) if tires else dyn.evaluate(t, q, v)
+                a1, dz1 = ev.a, (ev.tires.dz if tires else None)
                 rec.record(t, q, v, ev)
                 invalid = monitor.observe(t, q, v, ev)
                 if invalid is not None:
@@ -542,11 +582,13 @@ def _run(scenario, dyn, integ, q, v, progress, sink, stop: StopRequest) -> Resul
                     raise invalid
             if k == n_steps:
                 break
+            else:
+                a1, dz1 = integ.rates(t, q, v, z if tires else None)
             if tires:
-                q_new, v_new, z_new = integ.step(t, q, v, h, ev.a, z, ev.tires.dz)
+                q_new, v_new, z_new = integ.step(t, q, v, h, a1, z, dz1)
                 dyn.driver.advance(h, inputs)
             else:
-                q_new, v_new = integ.step(t, q, v, h, ev.a)
+                q_new, v_new = integ.step(t, q, v, h, a1)
             # one cheap test per step (NaN fails the comparison); the names only when it fails
             ok = np.abs(v_new).max() < RUNAWAY_SPEED and math.isfinite(q_new.sum())
             if tires:
