@@ -158,6 +158,10 @@ class Integrator:
         compiled integrator that fell back to this one, why)."""
         return {"engine": self.engine}
 
+    def evaluate(self, t: float, q: np.ndarray, v: np.ndarray, z=None) -> Evaluation:
+        """Everything at (t, q, v) and slip states ``z`` (None: paper traction), for a sample."""
+        return self.dyn.evaluate(t, q, v) if z is None else self.dyn.evaluate(t, q, v, z)
+
     def rates(self, t: float, q: np.ndarray, v: np.ndarray, z=None):
         """``(dv/dt, dz/dt)`` at (t, q, v) and slip states ``z`` (None: paper traction, and dz/dt None)."""
         if z is None:
@@ -572,7 +576,7 @@ def _run(scenario, dyn, integ, q, v, progress, sink, stop: StopRequest) -> Resul
                 inputs = dyn.driver_inputs(t, q, v)
                 dyn.apply_command(dyn.driver.command(inputs), v)
             if k % every == 0:  # a sample: everything at (t, q, v); else only the rates the step needs
-                ev = dyn.evaluate(t, q, v, z) if tires else dyn.evaluate(t, q, v)
+                ev = integ.evaluate(t, q, v, z if tires else None)
                 a1, dz1 = ev.a, (ev.tires.dz if tires else None)
                 rec.record(t, q, v, ev)
                 invalid = monitor.observe(t, q, v, ev)
