@@ -1,0 +1,218 @@
+"""Work-precision of the paper manoeuvre: error against a converged reference vs wall time.
+
+Run: ``python benchmarks/bench_work_precision.py [--dts 1,2.5,5,10,12] [--duration S]
+[--ref-factor K] [--unchecked] [--plot PATH] [--json PATH]``.
+
+For each step ``dt`` [ms] and each engine (swmr ``engine="python"``, swmr
+``engine="compiled"``, MuJoCo model C), one run of the paper manoeuvre; its error is the
+largest deviation over the run, at common output times, from a reference run of the same
+model at ``dt_ref = min(dts) / K`` (K = 4 by default: RK4's error falls as dt^4, so the
+reference is about 256x more accurate than the finest run):
+
+- base position error [m]: max over the samples of ``|p - p_ref|`` (the base CM, world);
+- attitude error [rad]: max of the rotation angle of ``R_ref^T R`` (from the quaternions,
+  ``2 atan2(|vec|, |w|)``, accurate for tiny angles).
+
+swmr's two engines share the Python reference (they agree to 1e-12); model C has its own.
+Wall time is the run's loop (``result.info["wall_time"]``, the samples are sparse: every
+``lcm(dts)``). A step that ``swmr.simulate`` refuses (:func:`swmr.simulate.check_step`) is
+reported as refused; ``--unchecked`` runs it anyway (with the check switched off), to show
+where RK4 itself stops being stable. The plot (matplotlib) goes to ``--plot``, default
+``results/bench_work_precision.png`` (``results/`` is not committed).
+
+The real-time factor reported is simulated time / wall time at the largest dt whose errors
+are both <= 1e-6 m / 1e-6 rad (target, issue 13: >= 100 on one core).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import time
+from fractions import Fraction
+
+import numpy as np
+
+import swmr.simulate as swmr_simulate
+from swmr.errors import SimulationDiverged, StepTooLarge
+from swmr.maneuver import Scenario
+from swmr.model import build_robot
+
+TOL = 1e-6
+"""Error bound [m] and [rad] for the real-time factor reported."""
+
+ENGINES = ("swmr python", "swmr compiled", "model C")
+
+
+def attitude_angle(q_xyzw: np.ndarray, ref_xyzw: np.ndarray) -> np.ndarray:
+    """Rotation angle [rad] of ``R_ref^T R`` per row, from unit quaternions (x, y, z, w)."""
+    x1, y1, z1, w1 = ref_xyzw.T
+    x2, y2, z2, w2 = q_xyzw.T
+    # conj(ref) * q
+    w = w1 * w2 + x1 * x2 + y1 * y2 + z1 * z2
+    x = w1 * x2 - x1 * w2 - y1 * z2 + z1 * y2
+    y = w1 * y2 + x1 * z2 - y1 * w2 - z1 * x2
+    z = w1 * z2 - x1 * y2 + y1 * x2 - z1 * w2
+    return 2.0 * np.arctan2(np.sqrt(x * x + y * y + z * z), np.abs(w))
+
+
+def errors(res, ref) -> tuple[float, float]:
+    """Largest base position error [m] and attitude error [rad] of ``res`` against ``ref`` at
+    ``res``'s sample times (all of which ``ref`` holds)."""
+    index = {round(float(t), 9): i for i, t in enumerate(ref.t)}
+    idx = np.array([index[round(float(t), 9)] for t in res.t])
+    pos = np.linalg.norm(res.q[:, :3] - ref.q[idx, :3], axis=1)
+    att = attitude_angle(res.q[:, 3:7], ref.q[idx, 3:7])
+    return float(pos.max()), float(att.max())
+
+
+def run(engine: str, scenario: Scenario, robot):
+    """One run on ``engine`` (:data:`ENGINES`); the Result, or the reason it did not finish."""
+    try:
+        if engine == "model C":
+            from swmr.crosscheck.mujoco import simulate_mujoco
+
+            return simulate_mujoco(scenario)
+        return swmr_simulate.simulate(scenario, robot=robot, engine=engine.split()[1])
+    except StepTooLarge:
+        return "refused (StepTooLarge)"
+    except SimulationDiverged as err:
+        return f"diverged at t = {err.time:.3g} s"
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--dts", default="1,2.5,5,10,12", help="steps [ms], comma separated (default 1,2.5,5,10,12)")
+    parser.add_argument("--duration", type=float, default=6.0,
+                        help="simulated time [s], a multiple of lcm(dts) (default 6: the arm motion, 2-6 s)")
+    parser.add_argument("--ref-factor", type=int, default=4, help="reference step = min(dts) / K (default 4)")
+    parser.add_argument("--unchecked", action="store_true",
+                        help="run steps that swmr.simulate's step check refuses (the check switched off)")
+    parser.add_argument("--engines", default=",".join(ENGINES), help=f"comma separated, of {ENGINES}")
+    parser.add_argument("--plot", default=os.path.join("results", "bench_work_precision.png"),
+                        help="where to write the plot (default results/bench_work_precision.png; '' for none)")
+    parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON to PATH")
+    args = parser.parse_args(argv)
+    try:
+        dts_ms = sorted(Fraction(s.strip()) for s in args.dts.split(","))
+    except ValueError:
+        parser.error(f"--dts must be numbers [ms] separated by commas, got {args.dts!r}")
+    if not dts_ms or dts_ms[0] <= 0:
+        parser.error(f"--dts must be > 0 [ms], got {args.dts!r}")
+    engines = tuple(e.strip() for e in args.engines.split(","))
+    bad = [e for e in engines if e not in ENGINES]
+    if bad:
+        parser.error(f"--engines: unknown {bad}, known {ENGINES}")
+    if args.ref_factor < 1:
+        parser.error(f"--ref-factor must be >= 1, got {args.ref_factor}")
+    out_ms = dts_ms[0]
+    for d in dts_ms[1:]:  # lcm of the steps, as fractions of a millisecond
+        out_ms = Fraction(math.lcm(out_ms.numerator * d.denominator, d.numerator * out_ms.denominator),
+                          out_ms.denominator * d.denominator)
+    n_out = Fraction(args.duration).limit_denominator(10**6) * 1000 / out_ms
+    if n_out.denominator != 1 or n_out < 1:
+        parser.error(f"--duration {args.duration:g} s must be a multiple of lcm(dts) = {float(out_ms):g} ms")
+    ref_ms = dts_ms[0] / args.ref_factor
+    if args.unchecked:
+        swmr_simulate.check_step = lambda params, dt: None  # this process only: see --help
+
+    base = Scenario.paper().replace(duration=args.duration, output_dt=float(out_ms) / 1e3)
+    robot = build_robot(base.robot)
+    swmr_simulate.simulate(base.replace(duration=0.2, output_dt=0.2), robot=robot, engine="compiled")  # warm up
+
+    t0 = time.perf_counter()
+    refs = {}
+    ref_sc = base.replace(dt=float(ref_ms) / 1e3)
+    if any(e.startswith("swmr") for e in engines):
+        refs["swmr"] = run("swmr python", ref_sc, robot)
+    if "model C" in engines:
+        refs["model C"] = run("model C", ref_sc, robot)
+    for k, r in refs.items():
+        if isinstance(r, str):
+            raise SystemExit(f"the reference run of {k} at dt = {float(ref_ms):g} ms did not finish: {r}")
+    ref_wall = time.perf_counter() - t0
+
+    rows = []
+    for d in dts_ms:  # the engines interleaved at each dt
+        sc = base.replace(dt=float(d) / 1e3)
+        for engine in engines:
+            res = run(engine, sc, robot)
+            row = {"engine": engine, "dt_ms": float(d)}
+            if isinstance(res, str):
+                row["status"] = res
+            else:
+                pos, att = errors(res, refs["model C" if engine == "model C" else "swmr"])
+                wall = res.info["wall_time"]
+                row.update(status="ok", ran=res.info["engine"], pos_err_m=pos, att_err_rad=att, wall_s=wall,
+                           us_per_step=1e6 * wall / res.info["steps"], real_time_factor=args.duration / wall)
+            rows.append(row)
+
+    print(f"paper manoeuvre, {args.duration:g} s, samples every {float(out_ms):g} ms; reference: the same model "
+          f"at dt = {float(ref_ms):g} ms ({ref_wall:.1f} s wall for the references)"
+          + ("; step check OFF (--unchecked)" if args.unchecked else ""))
+    print(f"{'engine':<15}{'dt [ms]':>8}{'pos err [m]':>13}{'att err [rad]':>15}{'wall [s]':>10}{'us/step':>9}"
+          f"{'RTF':>8}   ran")
+    for r in rows:
+        if r["status"] != "ok":
+            print(f"{r['engine']:<15}{r['dt_ms']:>8g}   {r['status']}")
+            continue
+        print(f"{r['engine']:<15}{r['dt_ms']:>8g}{r['pos_err_m']:>13.2e}{r['att_err_rad']:>15.2e}{r['wall_s']:>10.3f}"
+              f"{r['us_per_step']:>9.1f}{r['real_time_factor']:>8.1f}   {r['ran']}")
+    best = {}
+    for engine in engines:
+        ok = [r for r in rows if r["engine"] == engine and r["status"] == "ok"
+              and r["pos_err_m"] <= TOL and r["att_err_rad"] <= TOL]
+        best[engine] = max(ok, key=lambda r: r["dt_ms"]) if ok else None
+    print(f"\nreal-time factor at the largest dt with errors <= {TOL:g} m / {TOL:g} rad (target >= 100, one core):")
+    for engine, r in best.items():
+        print(f"  {engine:<15}" + (f"{r['real_time_factor']:.1f} at dt = {r['dt_ms']:g} ms ({r['ran']})" if r else "none"))
+    if "swmr" in refs and "model C" in refs:
+        pos, att = errors(refs["model C"], refs["swmr"])
+        print(f"model C's reference against swmr's (the two models' difference, not a step error): "
+              f"{pos:.2e} m, {att:.2e} rad")
+
+    if args.plot:
+        plot(rows, engines, args.plot, args.duration)
+        print(f"plot: {args.plot}")
+    out = {"duration": args.duration, "output_dt_ms": float(out_ms), "ref_dt_ms": float(ref_ms),
+           "unchecked": args.unchecked, "rows": rows, "best": best}
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(out, f, indent=2)
+    return out
+
+
+def plot(rows, engines, path: str, duration: float) -> None:
+    """Error against wall time, log-log, one line per engine, position and attitude side by side."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+    for ax, key, label in ((axes[0], "pos_err_m", "base position error [m]"),
+                           (axes[1], "att_err_rad", "attitude error [rad]")):
+        for engine in engines:
+            ok = [r for r in rows if r["engine"] == engine and r["status"] == "ok"]
+            if not ok:
+                continue
+            x = [r["wall_s"] for r in ok]
+            y = [max(r[key], 1e-16) for r in ok]
+            ax.loglog(x, y, "o-", label=f"{engine} ({ok[0]['ran']})")
+            for r, xi, yi in zip(ok, x, y):
+                ax.annotate(f"{r['dt_ms']:g} ms", (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=7)
+        ax.axhline(TOL, color="grey", lw=0.8, ls="--")
+        ax.set_xlabel(f"wall time of the run [s] ({duration:g} s simulated)")
+        ax.set_ylabel(label)
+        ax.grid(True, which="both", lw=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle("paper manoeuvre: work-precision (error against a converged reference)")
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    main()
