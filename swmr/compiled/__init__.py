@@ -9,10 +9,14 @@ from __future__ import annotations
 
 
 def compiled_integrator(dyn, fallback):
-    """A compiled integrator of ``dyn``, or ``fallback(dyn)`` told why not (see
+    """The compiled integrator of ``dyn`` or, where the compiled path does not support the
+    scenario, ``fallback(dyn)`` whose ``describe()`` says why (see
     :func:`swmr.simulate.make_integrator`)."""
+    from swmr.compiled.integrator import CompiledIntegrator, unsupported
+
+    reason = unsupported(dyn)
+    if reason is None:
+        return CompiledIntegrator(dyn)
     integ = fallback(dyn)
-    integ.engine = "python"
-    integ.fallback_reason = "the compiled path is not built yet"
-    integ.describe = lambda: {"engine": "python", "engine_note": integ.fallback_reason}
+    integ.describe = lambda: {"engine": "python", "engine_note": reason}
     return integ
