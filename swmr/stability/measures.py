@@ -33,6 +33,8 @@ edge) there instead, so that a time series can hold every sample.
 from __future__ import annotations
 
 import math
+import threading
+import weakref
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -58,6 +60,33 @@ ZERO_FORCE_FRACTION = 1e-9
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``a x b`` of two 3-vectors (np.cross costs ten times more on one pair)."""
     return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]))
+
+
+# The per-edge geometry below spells every dot product, norm and projection out as scalar
+# operations in a fixed order (``a0 b0 + a1 b1 + a2 b2``; ``x - a (a . x)`` for the projection
+# across an axis), not as BLAS calls (whose summation order and fused multiply-adds depend on the
+# library): the compiled row (:func:`_row_kernel`) does the very same operations, so the two give
+# the same bits, and a test holds them to it.
+
+
+def _dot3(a, b) -> float:
+    """``a . b`` of two 3-vectors, summed in index order."""
+    return float(a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
+
+
+def _norm3(a) -> float:
+    """``|a|`` of a 3-vector."""
+    return math.sqrt(_dot3(a, a))
+
+
+def _across(axis: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``(1 - a a^T) x``: the part of ``x`` across the unit ``axis``."""
+    return x - axis * _dot3(axis, x)
+
+
+def _quad3(inertia: np.ndarray, axis: np.ndarray) -> float:
+    """``a^T I a`` of a 3 x 3 matrix, each row's product summed in index order."""
+    return _dot3(axis, [_dot3(inertia[i], axis) for i in range(3)])
 
 
 # --- the support polygon ------------------------------------------------------------------------------
@@ -263,7 +292,7 @@ def _check_defined(polygon: SupportPolygon, wrench: NetWrench) -> None:
             f"only {len(polygon.wheels)} wheels in contact ({', '.join(polygon.wheels) or 'none'}): the robot "
             "is tipping or airborne, there is no support polygon (a measure needs at least 3 contacts)"
         )
-    f = np.linalg.norm(wrench.force)
+    f = _norm3(wrench.force)
     if not f > ZERO_FORCE_FRACTION * wrench.weight:
         raise StabilityUndefined(
             f"the net non-support force is zero (|f| = {f:.3g} N, weight {wrench.weight:.6g} N): the robot is "
@@ -278,7 +307,7 @@ def _edges(polygon: SupportPolygon):
     for i, name in enumerate(polygon.edges):
         p, p_next = polygon.points[i], polygon.points[(i + 1) % k]
         axis = p_next - p
-        length = float(np.linalg.norm(axis))
+        length = _norm3(axis)
         if length == 0.0:
             raise StabilityUndefined(f"edge {name} has zero length: its two contact points coincide at {p.tolist()}")
         out.append((name, p, axis / length))
@@ -291,7 +320,7 @@ def _support_moment(p_i, axis, wrench: NetWrench) -> float:
     ``-a_i . ((p_c - p_i) x f + n)``: positive when it turns the robot about the edge towards the
     polygon's inside (the left of ``a_i``), i.e. presses the robot onto its other wheels.
     """
-    return float(-axis @ (_cross(wrench.com - p_i, wrench.force) + wrench.moment))
+    return -_dot3(axis, _cross(wrench.com - p_i, wrench.force) + wrench.moment)
 
 
 def _argmin(values: dict[str, float]) -> tuple[float, str]:
@@ -307,20 +336,20 @@ def force_angle_per_edge(polygon: SupportPolygon, wrench: NetWrench) -> dict[str
     _check_defined(polygon, wrench)
     out = {}
     for name, p_i, axis in _edges(polygon):
-        P = np.eye(3) - np.outer(axis, axis)
-        l_i = P @ (p_i - wrench.com)  # tip-over axis normal: from the CM to the axis, across it
-        l_norm = float(np.linalg.norm(l_i))
+        l_i = _across(axis, p_i - wrench.com)  # tip-over axis normal: from the CM to the axis, across it
+        l_norm = _norm3(l_i)
         if l_norm == 0.0:
             raise StabilityUndefined(f"the system CM {wrench.com.tolist()} lies on the tip-over axis {name}")
         l_hat = l_i / l_norm
-        f_i = P @ wrench.force  # the force's part that can turn the robot about the axis
-        n_i = (axis @ wrench.moment) * axis  # the moment's part along the axis
+        f_i = _across(axis, wrench.force)  # the force's part that can turn the robot about the axis
+        n_i = _dot3(axis, wrench.moment) * axis  # the moment's part along the axis
         f_star = f_i + _cross(l_hat, n_i) / l_norm  # the equivalent force (couple replaced)
-        f_norm = float(np.linalg.norm(f_star))
+        f_norm = _norm3(f_star)
         # signed angle from f* to l about the axis: positive when f* passes inside the polygon
-        theta = math.atan2(float(-axis @ _cross(f_star, l_hat)), float(f_star @ l_hat))
-        d_i = -l_i + (l_i @ f_star) / f_norm**2 * f_star if f_norm > 0.0 else -l_i  # axis to the line of f*
-        out[name] = theta * float(np.linalg.norm(d_i)) * f_norm
+        theta = math.atan2(-_dot3(axis, _cross(f_star, l_hat)), _dot3(f_star, l_hat))
+        # from the axis to the line of f*
+        d_i = -l_i + (_dot3(l_i, f_star) / (f_norm * f_norm)) * f_star if f_norm > 0.0 else -l_i
+        out[name] = theta * _norm3(d_i) * f_norm
     return out
 
 
@@ -371,8 +400,8 @@ def _inertia_about_axes(robot, q, edges) -> dict[str, float]:
     com = np.array(data.com[0])
     out = {}
     for name, p_i, axis in edges:
-        r = (np.eye(3) - np.outer(axis, axis)) @ (com - p_i)  # CM's distance vector from the axis
-        out[name] = float(axis @ I_c @ axis) + mass * float(r @ r)
+        r = _across(axis, com - p_i)  # CM's distance vector from the axis
+        out[name] = _quad3(I_c, axis) + mass * _dot3(r, r)
     return out
 
 
@@ -481,8 +510,8 @@ STABILITY_COLUMNS: dict[str, str] = {
 }
 
 
-def stability_row(robot, q, v, a, contact_points, tire_forces, *, external_moment=(0.0, 0.0, 0.0)) -> dict:
-    """The stability columns of one sample.
+def stability_row_reference(robot, q, v, a, contact_points, tire_forces, *, external_moment=(0.0, 0.0, 0.0)) -> dict:
+    """The stability columns of one sample: the readable reference of :func:`stability_row`.
 
     The net wrench is path (a) (:func:`net_wrench_whole_system`); a wheel is in contact when its
     tire force is > 0.
@@ -520,6 +549,223 @@ def stability_row(robot, q, v, a, contact_points, tire_forces, *, external_momen
     return row
 
 
+# --- the same row, fast: one Pinocchio call and one compiled kernel ----------------------------------
+
+# The polygon's wheels in EDGE_ORDER, as indices into WHEEL_NAMES (FR, FL, BR, BL)
+_ORDER = tuple(WHEEL_NAMES.index(w) for w in EDGE_ORDER)
+# Edge codes of the kernel: first wheel * 4 + second wheel (WHEEL_NAMES indices), to its name
+_EDGE_NAME = {4 * i + j: f"{WHEEL_NAMES[i]}-{WHEEL_NAMES[j]}" for i in range(4) for j in range(4) if i != j}
+_OK, _UNDEFINED, _REFERENCE = 0, 1, 2  # the kernel's status: values / NaN row / ask the reference
+
+
+def _row_kernel(q, v, a, points, tire, ext, dhg, com, com_i, inertia, consts):
+    """The stability measures of one sample from its centroidal quantities (numba, compiled by
+    :func:`_compiled_kernel`; plain Python here).
+
+    The same operations, in the same order, as :func:`support_moment_margins`,
+    :func:`force_angle_per_edge` and :func:`moment_height` (with :func:`_dot3`, :func:`_across`,
+    :func:`_quad3`), on plain arrays.
+
+    Args:
+        q, v, a: The state, only checked to be finite.
+        points: Contact points ``(4, 3)`` [m], rows FR, FL, BR, BL.
+        tire: Tire forces ``(4,)`` [N], same order; > 0 is in contact.
+        ext: External non-support moment ``(3,)`` [N m].
+        dhg: Pinocchio's ``data.dhg`` ``[dp/dt [N]; dL_c/dt [N m]]`` (world axes, about the CM).
+        com: The system CM ``(3,)`` [m], from ``computeCentroidalMomentumTimeVariation`` (the wrench's).
+        com_i, inertia: The system CM ``(3,)`` [m] and its rotational inertia about it, world axes,
+            ``(3, 3)`` [kg m^2], from ``ccrba`` (the moment-height measure's, as the reference).
+        consts: ``[mass [kg], gravity (3) [m/s^2], weight [N], half dimension of edge i-j at
+            5 + 4 i + j (16) [m]]``.
+
+    Returns:
+        ``(status, stab_fa, stab_mhs, stab_margin, edge code, wheels in contact)``; status
+        ``_UNDEFINED``: fewer than three wheels in contact, zero net force, a zero-length edge or
+        the CM on an axis (the NaN row); ``_REFERENCE``: a non-finite input or result (the
+        reference says what is wrong, or computes what it computes).
+    """
+    nan = math.nan
+    n = 0
+    for i in range(4):
+        if not math.isfinite(tire[i]):
+            return _REFERENCE, nan, nan, nan, -1, n
+        if tire[i] > 0.0:
+            n += 1
+    for x in (q, v, a):
+        for i in range(x.shape[0]):
+            if not math.isfinite(x[i]):
+                return _REFERENCE, nan, nan, nan, -1, n
+    for i in range(3):
+        if not (math.isfinite(ext[i]) and math.isfinite(com[i]) and math.isfinite(com_i[i])
+                and math.isfinite(dhg[i]) and math.isfinite(dhg[3 + i])):
+            return _REFERENCE, nan, nan, nan, -1, n
+        for j in range(3):
+            if not math.isfinite(inertia[i, j]):
+                return _REFERENCE, nan, nan, nan, -1, n
+    wheels = np.empty(4, np.int64)  # the polygon, counter-clockwise
+    k = 0
+    for w in _ORDER:
+        if tire[w] > 0.0:
+            for j in range(3):
+                if not math.isfinite(points[w, j]):
+                    return _REFERENCE, nan, nan, nan, -1, n
+            wheels[k] = w
+            k += 1
+    if k < 3:
+        return _UNDEFINED, nan, nan, nan, -1, n
+    mass, weight = consts[0], consts[4]
+    fx, fy, fz = mass * consts[1] - dhg[0], mass * consts[2] - dhg[1], mass * consts[3] - dhg[2]
+    nx, ny, nz = ext[0] - dhg[3], ext[1] - dhg[4], ext[2] - dhg[5]
+    cx, cy, cz = com[0], com[1], com[2]
+    if not math.sqrt(fx * fx + fy * fy + fz * fz) > ZERO_FORCE_FRACTION * weight:
+        return _UNDEFINED, nan, nan, nan, -1, n
+    fa = mhs = margin = math.inf
+    edge = -1
+    for e in range(k):
+        i, j = wheels[e], wheels[(e + 1) % k]
+        px, py, pz = points[i, 0], points[i, 1], points[i, 2]
+        ux, uy, uz = points[j, 0] - px, points[j, 1] - py, points[j, 2] - pz
+        length = math.sqrt(ux * ux + uy * uy + uz * uz)
+        if length == 0.0:
+            return _UNDEFINED, nan, nan, nan, -1, n
+        ux, uy, uz = ux / length, uy / length, uz / length
+        # the support moment M about the edge (_support_moment) and the margin M / (weight h)
+        rx, ry, rz = cx - px, cy - py, cz - pz
+        wx, wy, wz = ry * fz - rz * fy + nx, rz * fx - rx * fz + ny, rx * fy - ry * fx + nz
+        M = -(ux * wx + uy * wy + uz * wz)
+        m = M / (weight * consts[5 + 4 * i + j])
+        if m < margin:
+            margin, edge = m, 4 * i + j
+        # the force angle (force_angle_per_edge)
+        xx, xy, xz = px - cx, py - cy, pz - cz
+        s = ux * xx + uy * xy + uz * xz
+        lx, ly, lz = xx - ux * s, xy - uy * s, xz - uz * s
+        l_norm = math.sqrt(lx * lx + ly * ly + lz * lz)
+        if l_norm == 0.0:
+            return _UNDEFINED, nan, nan, nan, -1, n
+        hx, hy, hz = lx / l_norm, ly / l_norm, lz / l_norm
+        s = ux * fx + uy * fy + uz * fz
+        gx, gy, gz = fx - ux * s, fy - uy * s, fz - uz * s
+        s = ux * nx + uy * ny + uz * nz
+        mx, my, mz = s * ux, s * uy, s * uz
+        sx = gx + (hy * mz - hz * my) / l_norm
+        sy = gy + (hz * mx - hx * mz) / l_norm
+        sz = gz + (hx * my - hy * mx) / l_norm
+        f_norm = math.sqrt(sx * sx + sy * sy + sz * sz)
+        theta = math.atan2(-(ux * (sy * hz - sz * hy) + uy * (sz * hx - sx * hz) + uz * (sx * hy - sy * hx)),
+                           sx * hx + sy * hy + sz * hz)
+        if f_norm > 0.0:
+            s = (lx * sx + ly * sy + lz * sz) / (f_norm * f_norm)
+            dx, dy, dz = -lx + s * sx, -ly + s * sy, -lz + s * sz
+        else:
+            dx, dy, dz = -lx, -ly, -lz
+        beta = theta * math.sqrt(dx * dx + dy * dy + dz * dz) * f_norm
+        if beta < fa:
+            fa = beta
+        # the moment-height measure (moment_height, _inertia_about_axes)
+        rx, ry, rz = com_i[0] - px, com_i[1] - py, com_i[2] - pz
+        s = ux * rx + uy * ry + uz * rz
+        rx, ry, rz = rx - ux * s, ry - uy * s, rz - uz * s
+        Iu0 = inertia[0, 0] * ux + inertia[0, 1] * uy + inertia[0, 2] * uz
+        Iu1 = inertia[1, 0] * ux + inertia[1, 1] * uy + inertia[1, 2] * uz
+        Iu2 = inertia[2, 0] * ux + inertia[2, 1] * uy + inertia[2, 2] * uz
+        alpha = M / ((ux * Iu0 + uy * Iu1 + uz * Iu2) + mass * (rx * rx + ry * ry + rz * rz))
+        if alpha < mhs:
+            mhs = alpha
+    if not (math.isfinite(fa) and math.isfinite(mhs) and math.isfinite(margin)):
+        return _REFERENCE, nan, nan, nan, -1, n
+    return _OK, fa, mhs, margin, edge, n
+
+
+_KERNEL = None
+
+
+def _compiled_kernel():
+    """:func:`_row_kernel` compiled by numba (cached in ``__pycache__``; numba is imported on the
+    first row, not with swmr)."""
+    global _KERNEL
+    if _KERNEL is None:
+        import numba
+
+        _KERNEL = numba.njit(cache=True)(_row_kernel)
+    return _KERNEL
+
+
+class _RowCache:
+    """Per robot (and thread): a Pinocchio ``Data`` for each of the two calls, views of their
+    results, and the kernel's constants."""
+
+    def __init__(self, robot):
+        model = self.model = robot.model
+        self.data = model.createData()
+        self.nq, self.nv = (model.nq,), (model.nv,)
+        z = np.zeros(model.nv)
+        pin.computeCentroidalMomentumTimeVariation(model, self.data, pin.neutral(model), z, z)
+        self.dhg = self.data.dhg.np  # views into the Data: the next call's values show through
+        self.com = self.data.com[0]
+        self.data_i = model.createData()  # ccrba's (its CM differs from the other call's by rounding)
+        pin.ccrba(model, self.data_i, pin.neutral(model), z)
+        self.com_i = self.data_i.com[0]
+        mass = float(self.data.mass[0])
+        g = np.array(model.gravity.linear)
+        half = np.zeros(16)
+        for i, first in enumerate(WHEEL_NAMES):
+            for j, second in enumerate(WHEEL_NAMES):
+                if i != j:
+                    half[4 * i + j] = edge_half_dimension(robot, f"{first}-{second}")
+        self.consts = np.concatenate(([mass], g, [mass * float(np.linalg.norm(g))], half))
+        self.kernel = _compiled_kernel()
+
+
+_CACHES = threading.local()
+
+
+def _row_cache(robot) -> _RowCache:
+    caches = getattr(_CACHES, "robots", None)
+    if caches is None:
+        caches = _CACHES.robots = weakref.WeakKeyDictionary()
+    cache = caches.get(robot)
+    if cache is None or cache.model is not robot.model:
+        cache = caches[robot] = _RowCache(robot)
+    return cache
+
+
+def _nan_row(n: int) -> dict:
+    return {"stab_fa": math.nan, "stab_mhs": math.nan, "stab_margin": math.nan, "stab_edge": "", "wheels_in_contact": n}
+
+
+def stability_row(robot, q, v, a, contact_points, tire_forces, *, external_moment=(0.0, 0.0, 0.0)) -> dict:
+    """The stability columns of one sample (the recorder's, every output sample).
+
+    The numbers of :func:`stability_row_reference`, to the bit, computed with the two Pinocchio
+    calls the reference makes (``computeCentroidalMomentumTimeVariation``: the CM and the momentum
+    rate; ``ccrba``: the inertia about the CM), each on a ``Data`` kept per robot, and one compiled
+    kernel (:func:`_row_kernel`) instead of the measures' objects and their per-call ``Data``. Any
+    input the kernel does not take as it stands (a wrong shape, a non-finite value) goes to the
+    reference, which names the problem.
+
+    Args, Returns, Raises: as :func:`stability_row_reference`.
+    """
+    cache = _row_cache(robot)
+    as_c = np.ascontiguousarray  # the kernel's one signature: C-contiguous float64
+    q, v, a = as_c(q, dtype=float), as_c(v, dtype=float), as_c(a, dtype=float)
+    points, tire = as_c(contact_points, dtype=float), as_c(tire_forces, dtype=float)
+    ext = as_c(external_moment, dtype=float)
+    if (q.shape == cache.nq and v.shape == cache.nv and a.shape == cache.nv and points.shape == (4, 3)
+            and tire.shape == (4,) and ext.shape == (3,)):  # fmt: skip
+        pin.computeCentroidalMomentumTimeVariation(cache.model, cache.data, q, v, a)
+        pin.ccrba(cache.model, cache.data_i, q, v)  # Ig does not depend on v
+        status, fa, mhs, margin, edge, n = cache.kernel(
+            q, v, a, points, tire, ext, cache.dhg, cache.com, cache.com_i, cache.data_i.Ig.inertia, cache.consts
+        )
+        if status == _OK:
+            return {"stab_fa": fa, "stab_mhs": mhs, "stab_margin": margin, "stab_edge": _EDGE_NAME[edge],
+                    "wheels_in_contact": n}  # fmt: skip
+        if status == _UNDEFINED:
+            return _nan_row(n)
+    return stability_row_reference(robot, q, v, a, points, tire, external_moment=external_moment)
+
+
 __all__ = (
     "EDGE_ORDER",
     "MEASURE_COLUMNS",
@@ -533,6 +779,7 @@ __all__ = (
     "net_wrench_from_base",
     "net_wrench_whole_system",
     "stability_row",
+    "stability_row_reference",
     "support_moment_margins",
     "support_polygon",
 )
