@@ -468,3 +468,185 @@ def robot_arm_geometries(robot) -> tuple[ArmGeometry, ...]:
         else arm_geometry_from_model(robot.model, arm.joint_names, tip_frame=arm.tip_link, name=arm.name)
         for arm in robot.params.arms
     )
+
+
+# --- at control rates: the same closed form, compiled ------------------------------------------------------
+
+
+_F64 = np.dtype(np.float64)
+
+
+def _real_array(name: str, x) -> np.ndarray:
+    """``x`` as a C-contiguous float64 array (itself if it is one), refusing complex or non-numbers."""
+    x = np.asarray(x)
+    if x.dtype != _F64:
+        if x.dtype.kind not in "fiu":
+            raise ParameterError(name, f"{x.dtype} array", "must hold real numbers")
+        x = x.astype(_F64)
+    return np.ascontiguousarray(x)
+
+
+class JointWrenches:
+    """Every arm's joint wrenches from :class:`WrenchEvaluator`, world frame; rows are the arms'
+    joints, arm after arm, proximal first (``WrenchEvaluator.rows[name]`` is one arm's slice).
+
+    Attributes:
+        f: f_e, force that link e-1 (the base for e = 1) exerts on link e, ``(J, 3)`` [N].
+        n: n_e, couple that link e-1 exerts on link e about joint e, ``(J, 3)`` [N m].
+        tau: Joint torques [N m] (revolute) or forces [N] (prismatic), ``(J,)``, eq (20).
+        W1: Per arm ``W_1 = [n_1; f_1]`` (5a), the wrench of the base on link 1 about joint 1,
+            ``(n_arms, 6)`` [N m, N]; the arm's reaction on the base is ``-W1``.
+        table: All of them in one array ``(J + n_arms, 7)``: rows ``[f, n, tau]`` per joint,
+            then ``[W_1, 0]`` per arm; the attributes above are views of it.
+    """
+
+    __slots__ = ("table", "_J")
+
+    def __init__(self, table: np.ndarray, n_joints: int) -> None:
+        self.table = table
+        self._J = n_joints
+
+    @property
+    def f(self) -> np.ndarray:
+        return self.table[: self._J, 0:3]
+
+    @property
+    def n(self) -> np.ndarray:
+        return self.table[: self._J, 3:6]
+
+    @property
+    def tau(self) -> np.ndarray:
+        return self.table[: self._J, 6]
+
+    @property
+    def W1(self) -> np.ndarray:  # noqa: N802  (the paper's symbol)
+        return self.table[self._J :, 0:6]
+
+    def __repr__(self) -> str:
+        return f"JointWrenches({self._J} joints, {self.table.shape[0] - self._J} arms)"
+
+
+class WrenchEvaluator:
+    """The closed-form wrench (7a)-(20) of every arm, compiled, for a control loop.
+
+    The same equations as :func:`interaction_wrenches` (the readable numpy reference, which
+    stays the definition), as one numba kernel (:mod:`swmr.compiled.wrench`) over the arms'
+    geometry packed once here: a few microseconds per state for the paper robot, against
+    hundreds for the reference (``benchmarks/bench_wrench.py``). They agree to rounding
+    (``tests/test_closed_form_compiled.py``: 1e-12 of the wrench's scale).
+
+    Example::
+
+        wrench = WrenchEvaluator(robot)   # once: packs the geometry, compiles or loads the kernel
+        w = wrench(q, v, a)               # per control step
+        w.W1[0]                           # [n_1, f_1] of the first arm [N m, N], world frame
+
+    Args:
+        robot: An swmr :class:`~swmr.model.Robot` (arms from its params), or a Pinocchio model
+            with a free-flyer root joint when ``geometries`` is given.
+        geometries: The arms' :class:`~swmr.arm_geometry.ArmGeometry`, for a model that swmr
+            did not build (e.g. :func:`swmr.arm_geometry.append_arm`).
+
+    Attributes:
+        names: Arm names, in row order.
+        rows: Arm name -> its slice of the rows of :class:`JointWrenches` ``f``, ``n``, ``tau``.
+        geometries: The arms' geometries.
+        nq, nv: The model's sizes.
+
+    Raises:
+        ParameterError: The model's root joint is not a free flyer.
+        UnknownNameError: An arm joint that the model does not have.
+    """
+
+    def __init__(self, robot, geometries: Sequence[ArmGeometry] | None = None) -> None:
+        from swmr.compiled import wrench as kernels
+        from swmr.verify.wrench import locate_arms
+
+        if geometries is None:
+            model, geometries = robot.model, robot_arm_geometries(robot)
+        else:
+            model = robot.model if hasattr(robot, "model") else robot
+        if model.njoints < 2 or model.joints[1].shortname() != "JointModelFreeFlyer" \
+                or model.idx_qs[1] != 0 or model.idx_vs[1] != 0:
+            raise ParameterError("model", model.name, "must have a free-flyer root joint at q[0:7], v[0:6]")
+        arms = locate_arms(model, geometries)
+        self.geometries = tuple(geometries)
+        self.names = tuple(g.name for g in self.geometries)
+        self.nq, self.nv = int(model.nq), int(model.nv)
+        self._model = model
+        self._kernels = kernels
+        self._geo, self._ints = kernels.pack_geometry(
+            self.geometries, [x.idx_q for x in arms], [x.idx_v for x in arms], np.array(model.gravity.linear)
+        )
+        self._n_joints = self._geo.shape[0]
+        self._ee_shape = (len(self.geometries), 6)
+        self._no_ee = np.zeros(self._ee_shape)
+        self._no_ee.setflags(write=False)
+        starts = np.cumsum([0] + [g.n_joints for g in self.geometries])
+        self.rows = {g.name: slice(int(s), int(e)) for g, s, e in zip(self.geometries, starts[:-1], starts[1:])}
+
+    def __call__(self, q: np.ndarray, v: np.ndarray, a: np.ndarray, ee: np.ndarray | None = None) -> JointWrenches:
+        """Every arm's joint wrenches at Pinocchio's state.
+
+        Args:
+            q: Configuration ``(nq,)``: base position [m], quaternion (x, y, z, w), joints [rad or m].
+            v: Velocity ``(nv,)``: base part in the base frame [m/s, rad/s], joint rates.
+            a: Acceleration ``dv/dt`` ``(nv,)`` [m/s^2, rad/s^2].
+            ee: ``(n_arms, 6)``: per arm ``[f_{P+1} [N], n_{P+1} [N m]]``, the wrench that its end
+                effector exerts on the environment, world frame, couple about the tip; None = zero.
+
+        Returns:
+            :class:`JointWrenches` (new arrays at every call).
+
+        Raises:
+            ParameterError: An argument of the wrong shape, or a non-finite entry that the closed
+                form reads (named by array, index and joint).
+        """
+        q, v, a = _real_array("q", q), _real_array("v", v), _real_array("a", a)
+        ee = self._no_ee if ee is None else _real_array("ee", ee)
+        if q.shape != (self.nq,) or v.shape != (self.nv,) or a.shape != (self.nv,) or ee.shape != self._ee_shape:
+            self._refuse_shapes(q, v, a, ee)
+        out = self._kernels.wrenches_from_pinocchio(q, v, a, ee, self._geo, self._ints)
+        if out.shape[0] == 0:
+            self._refuse_non_finite(q, v, a, ee)
+        return self._result(out)
+
+    def from_motions(self, base: BaseMotion, motions: Sequence[ArmMotion]) -> JointWrenches:
+        """The same wrenches from the paper's :class:`BaseMotion` and one :class:`ArmMotion` per
+        arm (end-effector wrenches from the motions), as :func:`interaction_wrenches` takes them.
+
+        Raises:
+            ParameterError: Not one motion per arm, or an arm's motion of the wrong joint count.
+        """
+        if len(motions) != len(self.geometries):
+            raise ParameterError("motions", len(motions), f"must have one entry per arm ({len(self.geometries)})")
+        for geom, mo in zip(self.geometries, motions):
+            if mo.q.shape != (geom.n_joints,):
+                raise ParameterError(f"{geom.name}.q", mo.q.shape, f"must have shape ({geom.n_joints},) for arm {geom.name!r}")
+        qj, qdj, qddj = (np.concatenate([getattr(mo, k) for mo in motions]) for k in ("q", "qdot", "qddot"))
+        ee = np.array([np.concatenate([mo.ee_force, mo.ee_moment]) for mo in motions])
+        out = self._kernels.wrenches_from_motion(
+            np.ascontiguousarray(base.rotation), base.nudot, np.ascontiguousarray(base.nu[3:]),
+            qj, qdj, qddj, ee, self._geo, self._ints,
+        )  # fmt: skip
+        return self._result(out)
+
+    def _result(self, out: np.ndarray) -> JointWrenches:
+        return JointWrenches(out, self._n_joints)
+
+    def _refuse_shapes(self, q, v, a, ee) -> None:
+        for name, x, shape in (("q", q, (self.nq,)), ("v", v, (self.nv,)), ("a", a, (self.nv,)), ("ee", ee, self._ee_shape)):
+            if x.shape != shape:
+                raise ParameterError(name, x.shape, f"must have shape {shape}" + (" ([f_ee, n_ee] per arm)" if name == "ee" else ""))
+
+    def _refuse_non_finite(self, q, v, a, ee) -> None:
+        from swmr.verify.wrench import entry_joint_name
+
+        read = {"q": np.r_[0:7, self._ints[:, 0]], "v": np.r_[0:6, self._ints[:, 1]], "a": np.r_[0:6, self._ints[:, 1]]}
+        for name, x in (("q", q), ("v", v), ("a", a)):
+            for i in read[name]:
+                if not np.isfinite(x[i]):
+                    joint = entry_joint_name(self._model, int(i), velocity=name != "q")
+                    raise ParameterError(f"{name}[{i}]", float(x[i]), f"must be finite ({name} of {joint})")
+        k, i = (int(b) for b in np.argwhere(~np.isfinite(ee))[0])
+        raise ParameterError(f"ee[{k}, {i}]", float(ee[k, i]), f"must be finite (arm {self.names[k]!r})")
