@@ -14,8 +14,10 @@ reference is about 256x more accurate than the finest run):
   ``2 atan2(|vec|, |w|)``, accurate for tiny angles).
 
 swmr's two engines share the Python reference (they agree to 1e-12); model C has its own.
-Wall time is the run's loop (``result.info["wall_time"]``, the samples are sparse: every
-``lcm(dts)``). A step that ``swmr.simulate`` refuses (:func:`swmr.simulate.check_step`) is
+The errors are read at samples every ``lcm(dts)``; the wall time is that of a second run
+at the same dt recording only its ends (``output_dt = duration``), its loop
+(``result.info["wall_time"]``), so that it is the steps' cost, not the samples' (a recorded
+sample costs more than a step: ``bench_floor.py``). A step that ``swmr.simulate`` refuses (:func:`swmr.simulate.check_step`) is
 reported as refused; ``--unchecked`` runs it anyway (with the check switched off), to show
 where RK4 itself stops being stable. The plot (matplotlib) goes to ``--plot``, default
 ``results/bench_work_precision.png`` (``results/`` is not committed).
@@ -144,9 +146,11 @@ def main(argv=None) -> dict:
                 row["status"] = res
             else:
                 pos, att = errors(res, refs["model C" if engine == "model C" else "swmr"])
-                wall = res.info["wall_time"]
+                timed = run(engine, sc.replace(output_dt=args.duration), robot)  # the steps alone
+                wall = timed.info["wall_time"]
                 row.update(status="ok", ran=res.info["engine"], pos_err_m=pos, att_err_rad=att, wall_s=wall,
-                           us_per_step=1e6 * wall / res.info["steps"], real_time_factor=args.duration / wall)
+                           wall_with_samples_s=res.info["wall_time"], us_per_step=1e6 * wall / timed.info["steps"],
+                           real_time_factor=args.duration / wall)
             rows.append(row)
 
     print(f"paper manoeuvre, {args.duration:g} s, samples every {float(out_ms):g} ms; reference: the same model "
@@ -187,6 +191,7 @@ def main(argv=None) -> dict:
 def plot(rows, engines, path: str, duration: float) -> None:
     """Error against wall time, log-log, one line per engine, position and attitude side by side."""
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -204,6 +209,7 @@ def plot(rows, engines, path: str, duration: float) -> None:
             for r, xi, yi in zip(ok, x, y):
                 ax.annotate(f"{r['dt_ms']:g} ms", (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=7)
         ax.axhline(TOL, color="grey", lw=0.8, ls="--")
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_xlabel(f"wall time of the run [s] ({duration:g} s simulated)")
         ax.set_ylabel(label)
         ax.grid(True, which="both", lw=0.3)
