@@ -58,7 +58,7 @@ def previous():
     return simulate(swmr.Scenario.paper(), duration=0.3)
 
 
-TIMINGS = ("wall_time", "real_time_factor", "us_per_step", "start_time", "end_time")
+TIMINGS = ("wall_time", "real_time_factor", "us_per_step", "start_time", "end_time", "compile_seconds")  # clock readings
 """summary.json entries that differ between two runs of the same simulation (clock readings)."""
 
 
