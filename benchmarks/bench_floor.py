@@ -2,11 +2,14 @@
 
 Run: ``python benchmarks/bench_floor.py [--rounds N] [--duration S] [--json PATH]``.
 
-The floor of a step is the Pinocchio calls one RK4 (Munthe-Kaas) step makes
-(:class:`swmr.simulate.Integrator`, :mod:`swmr.dynamics`): 4 x (``crba`` + ``rnea`` with
-``fext``) for the four stage derivatives, 4 x ``integrate`` (three stages and the
-update) and 3 x ``exp6`` + ``Jlog6`` (the stage tangents), called from Python on the
-states the run went through, in the same process right after the runs. The step is
+The floor of a step is the Pinocchio calls one RK4 (Munthe-Kaas) step of the engine that
+ran makes: 4 x (``crba`` + ``rnea``) for the four stage derivatives, 4 x ``integrate``
+(three stages and the update) and 3 x ``exp6`` + ``Jlog6`` (the stage tangents), called
+from Python on the states the run went through, in the same process right after the runs.
+The Python path (:class:`swmr.simulate.Integrator`, :mod:`swmr.dynamics`) calls ``rnea``
+with the accelerations and ``fext`` and ``exp6`` on a ``pin.Motion``; the compiled one
+(:mod:`swmr.compiled.integrator`) ``rnea`` at zero acceleration without ``fext`` and
+``exp6`` on the array: each step is divided by its own engine's floor. The step is
 ``result.info["us_per_step"]`` of a run that records only its first and last sample
 (``output_dt = duration``). A run recording every step (``output_dt = dt``) gives the
 cost of one recorded sample: the difference of the two runs' loop wall time over the
@@ -35,31 +38,52 @@ from swmr.simulate import simulate
 ENGINES = ("python", "compiled")
 
 
-def step_floor_calls(model, data, fext, q, v, a, xi):
-    """The Pinocchio calls of one RK4 step at state (q, v) (accelerations ``a``, tangent ``xi``)."""
-    for _ in range(4):
-        pin.crba(model, data, q)
-        pin.rnea(model, data, q, v, a, fext)
-    for _ in range(4):
-        pin.integrate(model, q, xi)
-    for _ in range(3):
-        pin.Jlog6(pin.exp6(pin.Motion(xi[:6])))
+def step_floor_calls(model, data, fext, q, v, a, xi, engine="compiled"):
+    """The Pinocchio calls of one RK4 step of ``engine`` at state (q, v) (tangent ``xi``).
+
+    ``"python"`` (:class:`swmr.simulate.Integrator` on :mod:`swmr.dynamics`): ``rnea`` with the
+    accelerations ``a`` and ``fext``, ``exp6`` of a ``pin.Motion``; ``"compiled"``
+    (:mod:`swmr.compiled.integrator`): ``rnea`` at zero acceleration without ``fext`` (the
+    ground forces enter as J^T f), ``exp6`` of the array. Both: 4 x crba, 4 x rnea,
+    4 x integrate, 3 x exp6 + Jlog6.
+    """
+    if engine == "python":
+        for _ in range(4):
+            pin.crba(model, data, q)
+            pin.rnea(model, data, q, v, a, fext)
+        for _ in range(4):
+            pin.integrate(model, q, xi)
+        for _ in range(3):
+            pin.Jlog6(pin.exp6(pin.Motion(xi[:6])))
+    else:
+        zero = np.zeros(model.nv)
+        for _ in range(4):
+            pin.crba(model, data, q)
+            pin.rnea(model, data, q, v, zero)
+        for _ in range(4):
+            pin.integrate(model, q, xi)
+        for _ in range(3):
+            pin.Jlog6(pin.exp6(xi[:6]))
 
 
 def time_floor(model, data, fext, states, h):
-    """Microseconds per step of the floor and of its parts, over ``states`` = [(q, v, a)]."""
+    """Microseconds per step of each engine's floor and per call of its parts, over ``states`` = [(q, v, a)]."""
     xis = [h * v for _, v, _ in states]
+    zero = np.zeros(model.nv)
     parts = {
         "crba": lambda q, v, a, xi: pin.crba(model, data, q),
-        "rnea (with fext)": lambda q, v, a, xi: pin.rnea(model, data, q, v, a, fext),
+        "rnea (a, fext): python": lambda q, v, a, xi: pin.rnea(model, data, q, v, a, fext),
+        "rnea (a = 0): compiled": lambda q, v, a, xi: pin.rnea(model, data, q, v, zero),
         "integrate": lambda q, v, a, xi: pin.integrate(model, q, xi),
-        "exp6 + Jlog6": lambda q, v, a, xi: pin.Jlog6(pin.exp6(pin.Motion(xi[:6]))),
+        "exp6(Motion) + Jlog6: python": lambda q, v, a, xi: pin.Jlog6(pin.exp6(pin.Motion(xi[:6]))),
+        "exp6(array) + Jlog6: compiled": lambda q, v, a, xi: pin.Jlog6(pin.exp6(xi[:6])),
     }
     out = {}
-    t0 = time.perf_counter()
-    for (q, v, a), xi in zip(states, xis):
-        step_floor_calls(model, data, fext, q, v, a, xi)
-    out["floor per step"] = 1e6 * (time.perf_counter() - t0) / len(states)
+    for engine in ENGINES:
+        t0 = time.perf_counter()
+        for (q, v, a), xi in zip(states, xis):
+            step_floor_calls(model, data, fext, q, v, a, xi, engine)
+        out[f"floor per step: {engine}"] = 1e6 * (time.perf_counter() - t0) / len(states)
     for name, fn in parts.items():
         t0 = time.perf_counter()
         for (q, v, a), xi in zip(states, xis):
@@ -118,10 +142,12 @@ def main(argv=None) -> dict:
     print(f"paper manoeuvre, {T:g} s simulated, dt = {1e3 * h:g} ms, {int(round(T / h))} steps per run; "
           f"median of {args.rounds} interleaved rounds; pinocchio {pin.__version__}, {platform.processor() or platform.machine()}")
     print("\nPinocchio floor of one step (the same calls a step makes, on the run's states)")
-    print(f"{'call':<28}{'us per call':>12}{'calls/step':>12}")
-    for name, n in (("crba", 4), ("rnea (with fext)", 4), ("integrate", 4), ("exp6 + Jlog6", 3)):
-        print(f"{name:<28}{floor[name]:>12.2f}{n:>12d}")
-    print(f"{'floor per step (all)':<28}{floor['floor per step']:>12.2f}")
+    print(f"{'call':<32}{'us per call':>12}{'calls/step':>12}")
+    for name, n in (("crba", 4), ("rnea (a, fext): python", 4), ("rnea (a = 0): compiled", 4), ("integrate", 4),
+                    ("exp6(Motion) + Jlog6: python", 3), ("exp6(array) + Jlog6: compiled", 3)):
+        print(f"{name:<32}{floor[name]:>12.2f}{n:>12d}")
+    for engine in ENGINES:
+        print(f"{'floor per step: ' + engine:<32}{floor['floor per step: ' + engine]:>12.2f}")
 
     print(f"\n{'engine asked':<14}{'engine ran':<14}{'us/step':>10}{'floor':>9}{'step/floor':>12}"
           f"{'us/step, every':>16}{'us/sample':>11}{'incl. table':>13}")
@@ -129,10 +155,10 @@ def main(argv=None) -> dict:
     for engine in ENGINES:
         s = samples[engine]
         step = med(s["step"])
+        fl = floor["floor per step: " + engine_ran[engine][0]]  # the calls of the engine that ran
         row = {
             "engine_ran": engine_ran[engine][0], "engine_note": engine_ran[engine][1],
-            "us_per_step": step, "floor_us_per_step": floor["floor per step"],
-            "step_over_floor": step / floor["floor per step"],
+            "us_per_step": step, "floor_us_per_step": fl, "step_over_floor": step / fl,
             "us_per_step_recording_every_step": med(s["every"]),
             "us_per_sample_in_loop": med(s["sample_loop"]), "us_per_sample_incl_table": med(s["sample_call"]),
             "rounds": {k: v for k, v in s.items()},

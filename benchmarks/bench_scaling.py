@@ -10,7 +10,8 @@ and links z, x, x, x, z, x, the first P of each), every joint moving on a quinti
 run, on the paper terrain at 8 m/s. Per robot: microseconds per step of ``swmr.simulate``
 (both engines, ``output_dt = duration``: the step alone), and in the same round the Pinocchio
 calls alone on states of the run: the ``4 x (crba + rnea)`` of a step, and the whole floor of
-a step (those plus 4 x ``integrate`` and 3 x ``exp6 + Jlog6``, as ``bench_floor.py``).
+a step (those plus 4 x ``integrate`` and 3 x ``exp6 + Jlog6``, as ``bench_floor.py``), both as
+the compiled step calls them (``rnea`` at zero acceleration, no ``fext``: the fewer).
 The extra cost per arm DOF is the least-squares slope over the robots of us/step against
 the total arm DOF; the target (issue 13) is slope(step) / slope(crba + rnea) <= 1.5.
 
@@ -117,10 +118,12 @@ class Case:
     def pinocchio_us(self):
         model, data, fext, h = self.robot.model, self.data, self.fext, self.scenario.dt
 
-        def crba_rnea(q, v, a):
+        zero = np.zeros(model.nv)
+
+        def crba_rnea(q, v, a):  # as the compiled step calls them (the fewer: no fext, a = 0)
             for _ in range(4):
                 pin.crba(model, data, q)
-                pin.rnea(model, data, q, v, a, fext)
+                pin.rnea(model, data, q, v, zero)
 
         return (time_calls(crba_rnea, self.states),
                 time_calls(lambda q, v, a: step_floor_calls(model, data, fext, q, v, a, h * v), self.states))
