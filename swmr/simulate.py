@@ -41,12 +41,9 @@ from swmr.result import Result, tire_columns
 from swmr.result_files import utc_now
 from swmr.result_writer import decode_text, encode_text
 from swmr.stability import stability_row
+from swmr.step_size import error_estimator
 
 log = logging.getLogger(__name__)
-
-RK4_STEP_LIMIT = 2.0
-"""Largest |lambda| dt accepted, lambda the fastest wheel-mode eigenvalue (RK4 is
-stable up to about 2.8 on the imaginary axis; 2.0 keeps a margin)."""
 
 PRIME_BLOCK = 2000
 """Steps whose arm reference is evaluated at once (bounded memory for long runs)."""
@@ -62,8 +59,9 @@ PROGRESS_SECONDS = 5.0
 
 
 RK4_STABILITY_LIMIT = 2.78
-"""RK4's stability bound |lambda| dt on the imaginary axis (2 sqrt(2) = 2.83 undamped; 2.78 with
-the wheel's damping). Applied to the bump-stop mode, which acts only beyond the stroke."""
+"""A round figure of RK4's stability bound on |lambda| dt (2 sqrt(2) = 2.83 on the imaginary axis,
+2.785 on the real one). The step check solves the bound along each mode's own ray instead
+(:func:`swmr.step_size.rk4_stability_radius`); this constant stays for scripts and tests that quote it."""
 
 
 def _wheel_mode(params: RobotParams, stiffness: float) -> float:
@@ -79,38 +77,24 @@ def fastest_mode(params: RobotParams) -> float:
 
 
 def check_step(params: RobotParams, dt: float) -> None:
-    """Refuse a step too large for the wheel's fastest mode, with the reason.
+    """Refuse a step ``dt`` [s] too large for the model's stiff modes, naming the mode.
 
-    Two bounds: the free wheel mode (suspension + tire) within :data:`RK4_STEP_LIMIT`, and the
-    stiffer mode of a wheel on its bump stop (suspension + bump stop + tire, only beyond the
-    stroke) within RK4's stability bound :data:`RK4_STABILITY_LIMIT`, so that touching a stop
-    cannot blow the integration up.
+    The modes of :func:`swmr.step_size.step_modes` (the wheel on its suspension and tire, the
+    wheel on its bump stop, and with tire traction the slip modes): for each, RK4's stability bound
+    along the ray of its eigenvalue, times :data:`swmr.step_size.SAFETY_FACTOR`
+    (:func:`swmr.step_size.max_stable_step` is the smallest). A NaN ``dt`` is left to the
+    scenario's own check.
     """
-    lam = fastest_mode(params)
-    if lam * dt > RK4_STEP_LIMIT:
+    from swmr.step_size import SAFETY_FACTOR, limiting_mode
+
+    mode = limiting_mode(params, dt)
+    if mode is not None:
+        lam = mode.lam
         raise StepTooLarge(
-            f"dt = {dt:g} s is too large: the wheel mode (tire + suspension on the "
-            f"unsprung mass) has |lambda| = {lam:.1f} rad/s ({lam / (2 * math.pi):.1f} Hz), "
-            f"and RK4 needs |lambda| dt <= {RK4_STEP_LIMIT}, i.e. dt <= {RK4_STEP_LIMIT / lam:.4g} s"
-        )
-    if params.traction == "tire":
-        for name, lam_t in tire_modes(params).items():
-            if lam_t * dt > RK4_STEP_LIMIT:
-                raise StepTooLarge(
-                    f"dt = {dt:g} s is too large for the tire traction: the mode '{name}' has |lambda| = "
-                    f"{lam_t:.1f} rad/s ({lam_t / (2 * math.pi):.1f} Hz, at {TIRE_LOAD_FACTOR:g} x the static "
-                    f"wheel load and mu = {TIRE_MU_BOUND:g}), and RK4 needs |lambda| dt <= {RK4_STEP_LIMIT}, i.e. "
-                    f"dt <= {RK4_STEP_LIMIT / lam_t:.4g} s; lower dt or raise tire.relaxation_long/_lat"
-                )
-    kb = params.suspension.bump_stop_stiffness
-    lam_b = _wheel_mode(params, params.suspension.stiffness + kb + params.tire.stiffness)
-    if lam_b * dt > RK4_STABILITY_LIMIT:
-        raise StepTooLarge(
-            f"dt = {dt:g} s is too large for the bump stops: a wheel on its stop "
-            f"(suspension.bump_stiffness = {kb:g} N/m) has |lambda| = {lam_b:.1f} rad/s "
-            f"({lam_b / (2 * math.pi):.1f} Hz), and RK4 is stable only for |lambda| dt <= "
-            f"{RK4_STABILITY_LIMIT}, i.e. dt <= {RK4_STABILITY_LIMIT / lam_b:.4g} s; "
-            "lower dt or suspension.bump_stiffness"
+            f"dt = {dt:g} s is too large for the {mode.name}: its eigenvalue {lam.real:.1f} +/- "
+            f"{lam.imag:.1f}i rad/s has |lambda| = {abs(lam):.1f} rad/s ({mode.frequency:.1f} Hz), RK4 is "
+            f"stable on its ray up to |lambda| dt = {mode.radius:.3f} (dt = {mode.dt_stable:.4g} s), and swmr "
+            f"admits {SAFETY_FACTOR:g} x that, i.e. dt <= {mode.dt_max:.4g} s; {mode.hint}"
         )
 
 
@@ -539,6 +523,7 @@ def _run(scenario, dyn, integ, q, v, progress, sink, stop: StopRequest) -> Resul
     monitor = PlausibilityMonitor(dyn)
     tires = dyn.tire_traction
     z = np.zeros(dyn.slip_state_size())  # slip states: 0, rolling without slip at the start
+    estimator = error_estimator(integ, h, n_steps)  # step doubling on copies (swmr.step_size)
     bar = lines = None
     if progress == "lines":
         lines = _ProgressLines(scenario.name, n_steps, h)
@@ -558,6 +543,7 @@ def _run(scenario, dyn, integ, q, v, progress, sink, stop: StopRequest) -> Resul
             "us_per_step": 1e6 * wall / steps if steps else 0.0,
             "start_time": start_time, "end_time": utc_now(), "checks": monitor.entries(),
             **integ.describe(),
+            **({"error_estimate": estimator.report()} if estimator is not None else {}),
         }
 
     try:
@@ -605,6 +591,9 @@ def _run(scenario, dyn, integ, q, v, progress, sink, stop: StopRequest) -> Resul
                     f"t = {t:.6g} s (base z = {q[2]:.6g} m); {len(rec)} samples kept",
                     time=t + h, channel=bad, last_good_q=q, last_good_v=v, partial=partial,
                 )
+            if estimator is not None and k % estimator.every == 0:
+                q_new, v_new, z_new = estimator.observe(t, q, v, a1, z if tires else None, dz1, q_new, v_new,
+                                                        z_new if tires else None)
             q, v = q_new, v_new
             if tires:
                 z = z_new
