@@ -518,9 +518,6 @@ def generalized_kernel(terrain_i, p, gx, gy, gz, gmu, tp, chain_i, chain_f, q, v
             nox = ox + Rp[0, 0] * tx + Rp[0, 1] * ty + Rp[0, 2] * tz
             noy = oy + Rp[1, 0] * tx + Rp[1, 1] * ty + Rp[1, 2] * tz
             noz = oz + Rp[2, 0] * tx + Rp[2, 1] * ty + Rp[2, 2] * tz
-            # the parent's velocity carried to the new origin
-            rx, ry, rz = nox - ox, noy - oy, noz - oz
-            vx, vy, vz = vx + (wy * rz - wz * ry), vy + (wz * rx - wx * rz), vz + (wx * ry - wy * rx)
             for r in range(3):
                 for c in range(3):
                     T[r, c] = Rp[r, 0] * pf[c] + Rp[r, 1] * pf[3 + c] + Rp[r, 2] * pf[6 + c]
@@ -529,6 +526,10 @@ def generalized_kernel(terrain_i, p, gx, gy, gz, gmu, tp, chain_i, chain_f, q, v
             if code == J_PRISMATIC:
                 s = q[iq]
                 nox, noy, noz = nox + ux * s, noy + uy * s, noz + uz * s
+            # the parent's velocity carried to the new origin (the parent's angular velocity)
+            rx, ry, rz = nox - ox, noy - oy, noz - oz
+            vx, vy, vz = vx + (wy * rz - wz * ry), vy + (wz * rx - wx * rz), vz + (wx * ry - wy * rx)
+            if code == J_PRISMATIC:
                 vx, vy, vz = vx + ux * qd, vy + uy * qd, vz + uz * qd
                 Rp[:, :] = T
             else:
