@@ -15,8 +15,10 @@ with the accelerations and ``fext`` and ``exp6`` on a ``pin.Motion``; the compil
 cost of one recorded sample: the difference of the two runs' loop wall time over the
 difference of their sample counts (and, incl. the table build, of their whole calls).
 
-Each round runs every engine and both output settings, then times the floor; the
-table shows the median over rounds and the ratio step / floor of those medians.
+Each round, per engine: the floor, the step-only run, the floor again, the run recording
+every step. A round's ratio is its step over the mean of the two floors around it (this
+machine's load changes within seconds); the table shows medians over rounds (of the ratios
+too).
 """
 
 from __future__ import annotations
@@ -118,24 +120,31 @@ def main(argv=None) -> dict:
     model, data, fext = robot.model, dyn.data, dyn.fext
     simulate(scenario.replace(duration=min(T, 0.2)), robot=robot, engine="compiled")  # imports, numba cache
 
-    samples = {e: {"step": [], "every": [], "sample_loop": [], "sample_call": []} for e in ENGINES}
+    # the states the steps start from, for the floor: a run recording every step
+    res = simulate(scenario.replace(output_dt=h), robot=robot, engine="python")
+    states = list(zip(res.q[:-1], res.v[:-1], res.a[:-1]))
+    samples = {e: {"step": [], "every": [], "sample_loop": [], "sample_call": [], "floor": [], "ratio": []}
+               for e in ENGINES}
     engine_ran = {}
     floor_rounds = []
     for _ in range(args.rounds):
-        states = None
         for engine in ENGINES:
+            before = time_floor(model, data, fext, states, h)  # the floor brackets the step's run
             info_none, call_none, _ = run(scenario, robot, engine, T)
-            info_every, call_every, res = run(scenario, robot, engine, h)
+            after = time_floor(model, data, fext, states, h)
+            info_every, call_every, _ = run(scenario, robot, engine, h)
+            floor_rounds += [before, after]
             n_extra = (info_every["steps"] + 1) - 2  # samples recorded: every step + the last, against 2
+            kind = info_none["engine"]  # the calls of the engine that ran
+            fl = 0.5 * (before["floor per step: " + kind] + after["floor per step: " + kind])
             s = samples[engine]
             s["step"].append(info_none["us_per_step"])
+            s["floor"].append(fl)
+            s["ratio"].append(info_none["us_per_step"] / fl)
             s["every"].append(info_every["us_per_step"])
             s["sample_loop"].append(1e6 * (info_every["wall_time"] - info_none["wall_time"]) / n_extra)
             s["sample_call"].append(1e6 * (call_every - call_none) / n_extra)
-            engine_ran[engine] = (info_none["engine"], info_none.get("engine_note", ""))
-            if states is None:
-                states = list(zip(res.q[:-1], res.v[:-1], res.a[:-1]))  # the states the steps started from
-        floor_rounds.append(time_floor(model, data, fext, states, h))
+            engine_ran[engine] = (kind, info_none.get("engine_note", ""))
 
     med = lambda xs: statistics.median(xs)  # noqa: E731
     floor = {k: med([r[k] for r in floor_rounds]) for k in floor_rounds[0]}
@@ -155,10 +164,9 @@ def main(argv=None) -> dict:
     for engine in ENGINES:
         s = samples[engine]
         step = med(s["step"])
-        fl = floor["floor per step: " + engine_ran[engine][0]]  # the calls of the engine that ran
         row = {
             "engine_ran": engine_ran[engine][0], "engine_note": engine_ran[engine][1],
-            "us_per_step": step, "floor_us_per_step": fl, "step_over_floor": step / fl,
+            "us_per_step": step, "floor_us_per_step": med(s["floor"]), "step_over_floor": med(s["ratio"]),
             "us_per_step_recording_every_step": med(s["every"]),
             "us_per_sample_in_loop": med(s["sample_loop"]), "us_per_sample_incl_table": med(s["sample_call"]),
             "rounds": {k: v for k, v in s.items()},
