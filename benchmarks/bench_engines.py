@@ -18,8 +18,10 @@ Rows (microseconds per step, the paper manoeuvre at its default step, 5 ms):
 - ``MuJoCo bare, rollout``: the same steps by ``mujoco.rollout`` (the loop in C, no Python
   per step), the engine's own floor.
 
-Every round runs all rows one after the other; the table shows the median over rounds and
-the ratios of those medians. Target (issue 13): swmr <= 3x MuJoCo's bare step.
+Every round runs all rows one after the other, the bare Python loop between each two (this
+machine's load changes within seconds): a row's ratio to the bare step is, per round, its time
+over the mean of the bare loops just before and after it; the table shows medians over rounds
+(the ratio to model C is that of the medians). Target (issue 13): swmr <= 3x MuJoCo's bare step.
 """
 
 from __future__ import annotations
@@ -102,32 +104,49 @@ def main(argv=None) -> dict:
              robot=robot, engine="compiled")  # imports, numba cache
     time_bare_rollout(mujoco, m, d, state, 10)
 
-    rows = {k: [] for k in ("swmr python", "swmr compiled", "model C", "MuJoCo bare, Python loop",
-                            "MuJoCo bare, rollout")}
+    names = ("swmr python", "swmr compiled", "model C", "MuJoCo bare, Python loop", "MuJoCo bare, rollout")
+    rows = {k: [] for k in names}
+    ratios = {k: [] for k in names}  # per round, against the bare loop timed around each row
     ran = {}
-    for _ in range(args.rounds):
-        for engine in ("python", "compiled"):
-            info = simulate(scenario, robot=robot, engine=engine).info
-            rows[f"swmr {engine}"].append(info["us_per_step"])
-            ran[f"swmr {engine}"] = info["engine"] + (f" ({info['engine_note']})" if info.get("engine_note") else "")
+
+    def bare():
+        return time_bare_loop(mujoco, m, d, state, n_steps)
+
+    def swmr_row(engine):
+        info = simulate(scenario, robot=robot, engine=engine).info
+        ran[f"swmr {engine}"] = info["engine"] + (f" ({info['engine_note']})" if info.get("engine_note") else "")
+        return info["us_per_step"]
+
+    def model_c_row():
         info = simulate_mujoco(scenario).info
-        rows["model C"].append(1e6 * info["wall_time"] / info["steps"])
         ran["model C"] = info["engine"] + " + Python callbacks"
-        rows["MuJoCo bare, Python loop"].append(time_bare_loop(mujoco, m, d, state, n_steps))
-        rows["MuJoCo bare, rollout"].append(time_bare_rollout(mujoco, m, d, state, n_steps))
+        return 1e6 * info["wall_time"] / info["steps"]
+
+    timed = {"swmr python": lambda: swmr_row("python"), "swmr compiled": lambda: swmr_row("compiled"),
+             "model C": model_c_row, "MuJoCo bare, rollout": lambda: time_bare_rollout(mujoco, m, d, state, n_steps)}
+    for _ in range(args.rounds):
+        before = bare()
+        for name, fn in timed.items():
+            us = fn()
+            after = bare()
+            rows[name].append(us)
+            ratios[name].append(us / (0.5 * (before + after)))
+            rows["MuJoCo bare, Python loop"].append(after)
+            before = after
+    ratios["MuJoCo bare, Python loop"] = [1.0]
     ran["MuJoCo bare, Python loop"] = ran["MuJoCo bare, rollout"] = f"mujoco {mujoco.__version__}, RK4, no callbacks"
 
     med = {k: statistics.median(v) for k, v in rows.items()}
-    bare = med["MuJoCo bare, Python loop"]
+    ratio = {k: statistics.median(v) for k, v in ratios.items()}
     print(f"paper manoeuvre, {scenario.duration:g} s, dt = {1e3 * h:g} ms, {n_steps} steps; "
           f"median of {args.rounds} interleaved rounds")
     print(f"{'row':<28}{'us/step':>10}{'/ bare loop':>13}{'/ model C':>11}   ran")
     for k, v in med.items():
-        print(f"{k:<28}{v:>10.1f}{v / bare:>12.1f}x{v / med['model C']:>10.2f}x   {ran[k]}")
+        print(f"{k:<28}{v:>10.1f}{ratio[k]:>12.1f}x{v / med['model C']:>10.2f}x   {ran[k]}")
     print("\nTarget (issue 13): swmr's step <= 3x MuJoCo's bare step (Python loop) on the same model, same run.")
     out = {"duration": scenario.duration, "dt": h, "rounds": args.rounds, "median_us_per_step": med,
            "all_us_per_step": rows, "ran": ran,
-           "ratios_to_bare_loop": {k: v / bare for k, v in med.items()},
+           "ratios_to_bare_loop": ratio, "all_ratios_to_bare_loop": ratios,
            "ratios_to_model_c": {k: v / med["model C"] for k, v in med.items()}}
     if args.json:
         with open(args.json, "w") as f:
