@@ -86,7 +86,10 @@ def run(engine: str, scenario: Scenario, robot):
 
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--dts", default="1,2.5,5,10,12", help="steps [ms], comma separated (default 1,2.5,5,10,12)")
+    parser.add_argument("--dts", default="1,2.5,5,7.5,10,12",
+                        help="steps [ms], comma separated (default 1,2.5,5,7.5,10,12)")
+    parser.add_argument("--repeat", type=int, default=1,
+                        help="timed runs per dt and engine, the fastest kept (default 1; more on a loaded machine)")
     parser.add_argument("--duration", type=float, default=6.0,
                         help="simulated time [s], a multiple of lcm(dts) (default 6: the arm motion, 2-6 s)")
     parser.add_argument("--ref-factor", type=int, default=4, help="reference step = min(dts) / K (default 4)")
@@ -107,6 +110,8 @@ def main(argv=None) -> dict:
     bad = [e for e in engines if e not in ENGINES]
     if bad:
         parser.error(f"--engines: unknown {bad}, known {ENGINES}")
+    if args.repeat < 1:
+        parser.error(f"--repeat must be >= 1, got {args.repeat}")
     if args.ref_factor < 1:
         parser.error(f"--ref-factor must be >= 1, got {args.ref_factor}")
     out_ms = dts_ms[0]
@@ -117,10 +122,10 @@ def main(argv=None) -> dict:
     if n_out.denominator != 1 or n_out < 1:
         parser.error(f"--duration {args.duration:g} s must be a multiple of lcm(dts) = {float(out_ms):g} ms")
     ref_ms = dts_ms[0] / args.ref_factor
+    base = Scenario.paper().replace(duration=args.duration, output_dt=float(out_ms) / 1e3)
+    dt_admitted = largest_admitted_step(base.robot)
     if args.unchecked:
         swmr_simulate.check_step = lambda params, dt: None  # this process only: see --help
-
-    base = Scenario.paper().replace(duration=args.duration, output_dt=float(out_ms) / 1e3)
     robot = build_robot(base.robot)
     swmr_simulate.simulate(base.replace(duration=0.2, output_dt=0.2), robot=robot, engine="compiled")  # warm up
 
@@ -146,7 +151,8 @@ def main(argv=None) -> dict:
                 row["status"] = res
             else:
                 pos, att = errors(res, refs["model C" if engine == "model C" else "swmr"])
-                timed = run(engine, sc.replace(output_dt=args.duration), robot)  # the steps alone
+                timed = min((run(engine, sc.replace(output_dt=args.duration), robot) for _ in range(args.repeat)),
+                            key=lambda r: r.info["wall_time"])  # the steps alone, the fastest of --repeat
                 wall = timed.info["wall_time"]
                 row.update(status="ok", ran=res.info["engine"], pos_err_m=pos, att_err_rad=att, wall_s=wall,
                            wall_with_samples_s=res.info["wall_time"], us_per_step=1e6 * wall / timed.info["steps"],
@@ -156,6 +162,7 @@ def main(argv=None) -> dict:
     print(f"paper manoeuvre, {args.duration:g} s, samples every {float(out_ms):g} ms; reference: the same model "
           f"at dt = {float(ref_ms):g} ms ({ref_wall:.1f} s wall for the references)"
           + ("; step check OFF (--unchecked)" if args.unchecked else ""))
+    print(f"largest dt that swmr.simulate's step check admits for this robot: {1e3 * dt_admitted:.4g} ms")
     print(f"{'engine':<15}{'dt [ms]':>8}{'pos err [m]':>13}{'att err [rad]':>15}{'wall [s]':>10}{'us/step':>9}"
           f"{'RTF':>8}   ran")
     for r in rows:
@@ -181,11 +188,34 @@ def main(argv=None) -> dict:
         plot(rows, engines, args.plot, args.duration)
         print(f"plot: {args.plot}")
     out = {"duration": args.duration, "output_dt_ms": float(out_ms), "ref_dt_ms": float(ref_ms),
+           "largest_admitted_dt_ms": 1e3 * dt_admitted,
            "unchecked": args.unchecked, "rows": rows, "best": best}
     if args.json:
         with open(args.json, "w") as f:
             json.dump(out, f, indent=2)
     return out
+
+
+def largest_admitted_step(params, lo=1e-5, hi=0.1) -> float:
+    """The largest dt [s] that :func:`swmr.simulate.check_step` admits for ``params`` (bisection to
+    1e-9 relative; the check is monotone in dt), measured before ``--unchecked`` switches it off."""
+    check = swmr_simulate.check_step
+
+    def admitted(dt):
+        try:
+            check(params, dt)
+        except StepTooLarge:
+            return False
+        return True
+
+    if not admitted(lo):
+        return math.nan
+    if admitted(hi):
+        return hi
+    while hi - lo > 1e-9 * hi:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if admitted(mid) else (lo, mid)
+    return lo
 
 
 def plot(rows, engines, path: str, duration: float) -> None:
