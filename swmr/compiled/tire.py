@@ -470,10 +470,10 @@ def generalized_kernel(terrain_i, p, gx, gy, gz, gmu, tp, chain_i, chain_f, q, v
 
     Args:
         terrain_i: ``[kind]``; p, gx, gy, gz, gmu: the packed terrain. tp: :func:`pack_tire`.
-        chain_i: ``(4, CHAIN_DEPTH, 4)`` int, per wheel and joint below the base:
+        chain_i: ``(4 * CHAIN_DEPTH * 4,)`` int, per wheel and joint below the base (wheel-major):
             ``[code (J_*), axis 0/1/2, idx_q, idx_v]`` (``J_NONE`` past the spin joint, which is last).
-        chain_f: ``(4, CHAIN_DEPTH, 12)``: the joint's placement in its parent, rotation row-major (9)
-            and translation (3) [m].
+        chain_f: ``(4 * CHAIN_DEPTH * 12,)``: the joint's placement in its parent, rotation row-major
+            (9) and translation (3) [m].
         q, v: Pinocchio configuration (free-flyer base first) and velocity. z: slips ``(8,)``.
         ws: ``(4, NCOL)`` output per wheel. tau: ``(nv,)`` output: ``J^T f`` of the four wheels'
             ground forces [N, N m] (add it to the joint forces; no ``fext``).
@@ -508,19 +508,20 @@ def generalized_kernel(terrain_i, p, gx, gy, gz, gmu, tp, chain_i, chain_f, q, v
         spin = 0.0
         n = 0
         for d in range(CHAIN_DEPTH):
-            code = chain_i[i, d, 0]
+            ci = 4 * (CHAIN_DEPTH * i + d)
+            code = chain_i[ci]
             if code == J_NONE:
                 break
-            ax, iq, iv = chain_i[i, d, 1], chain_i[i, d, 2], chain_i[i, d, 3]
-            pf = chain_f[i, d]
+            ax, iq, iv = chain_i[ci + 1], chain_i[ci + 2], chain_i[ci + 3]
+            cf = 12 * (CHAIN_DEPTH * i + d)
             # origin: o_p + R_p t; rotation R_p R_place
-            tx, ty, tz = pf[9], pf[10], pf[11]
+            tx, ty, tz = chain_f[cf + 9], chain_f[cf + 10], chain_f[cf + 11]
             nox = ox + Rp[0, 0] * tx + Rp[0, 1] * ty + Rp[0, 2] * tz
             noy = oy + Rp[1, 0] * tx + Rp[1, 1] * ty + Rp[1, 2] * tz
             noz = oz + Rp[2, 0] * tx + Rp[2, 1] * ty + Rp[2, 2] * tz
             for r in range(3):
                 for c in range(3):
-                    T[r, c] = Rp[r, 0] * pf[c] + Rp[r, 1] * pf[3 + c] + Rp[r, 2] * pf[6 + c]
+                    T[r, c] = Rp[r, 0] * chain_f[cf + c] + Rp[r, 1] * chain_f[cf + 3 + c] + Rp[r, 2] * chain_f[cf + 6 + c]
             ux, uy, uz = T[0, ax], T[1, ax], T[2, ax]  # the joint axis, world (fixed by its own motion)
             qd = v[iv]
             if code == J_PRISMATIC:
@@ -564,7 +565,7 @@ def generalized_kernel(terrain_i, p, gx, gy, gz, gmu, tp, chain_i, chain_f, q, v
             tau[3 + k] += Rb[0, k] * mbx + Rb[1, k] * mby + Rb[2, k] * mbz
         for d in range(n):
             ux, uy, uz = axes[d, 0], axes[d, 1], axes[d, 2]
-            iv = chain_i[i, d, 3]
+            iv = chain_i[4 * (CHAIN_DEPTH * i + d) + 3]
             if codes[d] == J_PRISMATIC:
                 tau[iv] += ux * fx + uy * fy + uz * fzw
             else:
@@ -621,7 +622,7 @@ def pack_chain(robot):
             chain_i[w, d] = (code, _AXES[rest], model.joints[jid].idx_q, model.joints[jid].idx_v)
             chain_f[w, d, :9] = M.rotation.reshape(-1)
             chain_f[w, d, 9:] = M.translation
-    return chain_i, chain_f
+    return chain_i.reshape(-1), chain_f.reshape(-1)
 
 
 class CompiledTireTraction:
@@ -707,14 +708,18 @@ class CompiledTireTraction:
 
     def state(self):
         """The last evaluation as a :class:`swmr.traction.TireState` (copies)."""
-        from swmr.traction import TireState
+        return tire_state(self.ws)
 
-        ws = self.ws
-        return TireState(
-            centre=ws[:, COL_CENTRE].copy(), contact=ws[:, COL_CONTACT].copy(), normal=ws[:, COL_NORMAL].copy(),
-            heading=ws[:, COL_HEADING].copy(), lateral=ws[:, COL_LATERAL].copy(), penetration=ws[:, COL_PEN].copy(),
-            normal_force=ws[:, COL_FZ].copy(), long_force=ws[:, COL_FLONG].copy(), lat_force=ws[:, COL_FLAT].copy(),
-            force=ws[:, COL_FORCE].copy(), rolling_moment=ws[:, COL_MRR].copy(), forward_speed=ws[:, COL_VX].copy(),
-            slip_velocity=ws[:, COL_SLIP_V].copy(), penetration_rate=ws[:, COL_PEN_RATE].copy(),
-            spin_rate=ws[:, COL_SPIN].copy(), dz=np.concatenate((ws[:, COL_DK], ws[:, COL_DA])),
-        )
+
+def tire_state(ws: np.ndarray):
+    """The per-wheel rows ``ws`` ``(4, NCOL)`` as a :class:`swmr.traction.TireState` (copies)."""
+    from swmr.traction import TireState
+
+    return TireState(
+        centre=ws[:, COL_CENTRE].copy(), contact=ws[:, COL_CONTACT].copy(), normal=ws[:, COL_NORMAL].copy(),
+        heading=ws[:, COL_HEADING].copy(), lateral=ws[:, COL_LATERAL].copy(), penetration=ws[:, COL_PEN].copy(),
+        normal_force=ws[:, COL_FZ].copy(), long_force=ws[:, COL_FLONG].copy(), lat_force=ws[:, COL_FLAT].copy(),
+        force=ws[:, COL_FORCE].copy(), rolling_moment=ws[:, COL_MRR].copy(), forward_speed=ws[:, COL_VX].copy(),
+        slip_velocity=ws[:, COL_SLIP_V].copy(), penetration_rate=ws[:, COL_PEN_RATE].copy(),
+        spin_rate=ws[:, COL_SPIN].copy(), dz=np.concatenate((ws[:, COL_DK], ws[:, COL_DA])),
+    )
