@@ -580,6 +580,7 @@ class WrenchEvaluator:
         )
         self._n_joints = self._geo.shape[0]
         self._ee_shape = (len(self.geometries), 6)
+        self._q_shape, self._v_shape = (self.nq,), (self.nv,)
         self._no_ee = np.zeros(self._ee_shape)
         self._no_ee.setflags(write=False)
         starts = np.cumsum([0] + [g.n_joints for g in self.geometries])
@@ -602,11 +603,19 @@ class WrenchEvaluator:
             ParameterError: An argument of the wrong shape, or a non-finite entry that the closed
                 form reads (named by array, index and joint).
         """
-        q, v, a = _real_array("q", q), _real_array("v", v), _real_array("a", a)
-        ee = self._no_ee if ee is None else _real_array("ee", ee)
-        if q.shape != (self.nq,) or v.shape != (self.nv,) or a.shape != (self.nv,) or ee.shape != self._ee_shape:
-            self._refuse_shapes(q, v, a, ee)
-        out = self._kernels.wrenches_from_pinocchio(q, v, a, ee, self._geo, self._ints)
+        if ee is None:
+            ee = self._no_ee
+        try:  # fast path: float64 C-contiguous arrays of the right shapes (the kernel's one signature)
+            if q.shape != self._q_shape or v.shape != self._v_shape or a.shape != self._v_shape \
+                    or ee.shape != self._ee_shape:
+                raise TypeError
+            out = self._kernels.wrenches_from_pinocchio(q, v, a, ee, self._geo, self._ints)
+        except (AttributeError, TypeError):  # not arrays, or of another dtype or layout: convert, check
+            q, v, a, ee = _real_array("q", q), _real_array("v", v), _real_array("a", a), _real_array("ee", ee)
+            if q.shape != self._q_shape or v.shape != self._v_shape or a.shape != self._v_shape \
+                    or ee.shape != self._ee_shape:
+                self._refuse_shapes(q, v, a, ee)
+            out = self._kernels.wrenches_from_pinocchio(q, v, a, ee, self._geo, self._ints)
         if out.shape[0] == 0:
             self._refuse_non_finite(q, v, a, ee)
         return self._result(out)
@@ -635,7 +644,7 @@ class WrenchEvaluator:
         return JointWrenches(out, self._n_joints)
 
     def _refuse_shapes(self, q, v, a, ee) -> None:
-        for name, x, shape in (("q", q, (self.nq,)), ("v", v, (self.nv,)), ("a", a, (self.nv,)), ("ee", ee, self._ee_shape)):
+        for name, x, shape in (("q", q, self._q_shape), ("v", v, self._v_shape), ("a", a, self._v_shape), ("ee", ee, self._ee_shape)):
             if x.shape != shape:
                 raise ParameterError(name, x.shape, f"must have shape {shape}" + (" ([f_ee, n_ee] per arm)" if name == "ee" else ""))
 
