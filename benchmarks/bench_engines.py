@@ -18,10 +18,16 @@ Rows (microseconds per step, the paper manoeuvre at its default step, 5 ms):
 - ``MuJoCo bare, rollout``: the same steps by ``mujoco.rollout`` (the loop in C, no Python
   per step), the engine's own floor.
 
+All times are CPU time of this process (``time.process_time``: on a shared machine the
+other processes deschedule this one, which wall time would count); for the swmr and model C
+rows the difference of a whole run and a one-step run of the same setup, over the steps
+between (setup cancels), from the same static equilibrium; their wall time per step (the
+runs' own figure) is printed beside.
+
 Every round runs all rows one after the other, the bare Python loop between each two (this
-machine's load changes within seconds): a row's ratio to the bare step is, per round, its time
-over the mean of the bare loops just before and after it; the table shows medians over rounds
-(the ratio to model C is that of the medians). Target (issue 13): swmr <= 3x MuJoCo's bare step.
+machine's load changes within seconds). The table shows each row's best (smallest) time over
+the rounds, the least disturbed by the other load, and the ratios of those; "(median)" is the
+median over rounds of a row's time over the mean of the bare loops just before and after it. Target (issue 13): swmr <= 3x MuJoCo's bare step.
 """
 
 from __future__ import annotations
@@ -29,9 +35,9 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import time
 
 import numpy as np
+from bench_floor import CLOCK, cpu_per_step
 
 from swmr.dynamics import RobotDynamics
 from swmr.maneuver import Scenario
@@ -61,13 +67,13 @@ def bare_mujoco(scenario, robot, q0, v0):
 
 
 def time_bare_loop(mujoco, m, d, state, n_steps):
-    """Microseconds per ``mj_step`` in a Python loop, from ``state``."""
+    """CPU microseconds per ``mj_step`` in a Python loop, from ``state``."""
     mujoco.mj_setState(m, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     step = mujoco.mj_step
-    t0 = time.perf_counter()
+    t0 = CLOCK()
     for _ in range(n_steps):
         step(m, d)
-    return 1e6 * (time.perf_counter() - t0) / n_steps
+    return 1e6 * (CLOCK() - t0) / n_steps
 
 
 def time_bare_rollout(mujoco, m, d, state, n_steps):
@@ -76,9 +82,9 @@ def time_bare_rollout(mujoco, m, d, state, n_steps):
 
     init = state[None, :]
     out = np.empty((1, n_steps, state.size))
-    t0 = time.perf_counter()
+    t0 = CLOCK()
     rollout.rollout(m, d, init, nstep=n_steps, state=out)
-    return 1e6 * (time.perf_counter() - t0) / n_steps
+    return 1e6 * (CLOCK() - t0) / n_steps
 
 
 def main(argv=None) -> dict:
@@ -96,7 +102,7 @@ def main(argv=None) -> dict:
 
     scenario = Scenario.paper().replace(duration=args.duration)
     scenario = scenario.replace(output_dt=scenario.duration)  # two samples: the step's cost
-    h, n_steps = scenario.dt, int(round(scenario.duration / scenario.dt))
+    h, n_steps = scenario.dt, round(scenario.duration / scenario.dt)
     robot = build_robot(scenario.robot)
     q0, v0 = static_equilibrium(RobotDynamics(robot, scenario), 0.0)
     mujoco, m, d, state = bare_mujoco(scenario, robot, np.asarray(q0), np.asarray(v0))
@@ -112,15 +118,19 @@ def main(argv=None) -> dict:
     def bare():
         return time_bare_loop(mujoco, m, d, state, n_steps)
 
+    wall = {"swmr python": [], "swmr compiled": [], "model C": []}
+
     def swmr_row(engine):
-        info = simulate(scenario, robot=robot, engine=engine).info
+        us, info = cpu_per_step(lambda sc: simulate(sc, robot=robot, engine=engine, initial_state=(q0, v0)), scenario)
         ran[f"swmr {engine}"] = info["engine"] + (f" ({info['engine_note']})" if info.get("engine_note") else "")
-        return info["us_per_step"]
+        wall[f"swmr {engine}"].append(info["us_per_step"])
+        return us
 
     def model_c_row():
-        info = simulate_mujoco(scenario).info
+        us, info = cpu_per_step(lambda sc: simulate_mujoco(sc, initial_state=(q0, v0)), scenario)
         ran["model C"] = info["engine"] + " + Python callbacks"
-        return 1e6 * info["wall_time"] / info["steps"]
+        wall["model C"].append(1e6 * info["wall_time"] / info["steps"])
+        return us
 
     timed = {"swmr python": lambda: swmr_row("python"), "swmr compiled": lambda: swmr_row("compiled"),
              "model C": model_c_row, "MuJoCo bare, rollout": lambda: time_bare_rollout(mujoco, m, d, state, n_steps)}
@@ -136,17 +146,20 @@ def main(argv=None) -> dict:
     ratios["MuJoCo bare, Python loop"] = [1.0]
     ran["MuJoCo bare, Python loop"] = ran["MuJoCo bare, rollout"] = f"mujoco {mujoco.__version__}, RK4, no callbacks"
 
-    med = {k: statistics.median(v) for k, v in rows.items()}
-    ratio = {k: statistics.median(v) for k, v in ratios.items()}
+    med = {k: min(v) for k, v in rows.items()}  # the best of the rounds
+    ratio_median = {k: statistics.median(v) for k, v in ratios.items()}
+    ratio = {k: v / med["MuJoCo bare, Python loop"] for k, v in med.items()}
     print(f"paper manoeuvre, {scenario.duration:g} s, dt = {1e3 * h:g} ms, {n_steps} steps; "
-          f"median of {args.rounds} interleaved rounds")
-    print(f"{'row':<28}{'us/step':>10}{'/ bare loop':>13}{'/ model C':>11}   ran")
+          f"CPU time, best of {args.rounds} interleaved rounds")
+    print(f"{'row':<28}{'us/step':>10}{'/ bare loop':>13}{'(median)':>10}{'/ model C':>11}{'wall us/step':>14}   ran")
     for k, v in med.items():
-        print(f"{k:<28}{v:>10.1f}{ratio[k]:>12.1f}x{v / med['model C']:>10.2f}x   {ran[k]}")
+        w = f"{statistics.median(wall[k]):>14.1f}" if k in wall else f"{'':>14}"
+        print(f"{k:<28}{v:>10.1f}{ratio[k]:>12.1f}x{ratio_median[k]:>9.1f}x{v / med['model C']:>10.2f}x{w}   {ran[k]}")
     print("\nTarget (issue 13): swmr's step <= 3x MuJoCo's bare step (Python loop) on the same model, same run.")
-    out = {"duration": scenario.duration, "dt": h, "rounds": args.rounds, "median_us_per_step": med,
+    out = {"clock": "process_time", "wall_us_per_step": wall, "duration": scenario.duration, "dt": h, "rounds": args.rounds, "median_us_per_step": med,
            "all_us_per_step": rows, "ran": ran,
-           "ratios_to_bare_loop": ratio, "all_ratios_to_bare_loop": ratios,
+           "ratios_to_bare_loop": ratio, "ratios_to_bare_loop_median_of_rounds": ratio_median,
+           "all_ratios_to_bare_loop": ratios,
            "ratios_to_model_c": {k: v / med["model C"] for k, v in med.items()}}
     if args.json:
         with open(args.json, "w") as f:

@@ -9,23 +9,27 @@ from Python on the states the run went through, in the same process right after 
 The Python path (:class:`swmr.simulate.Integrator`, :mod:`swmr.dynamics`) calls ``rnea``
 with the accelerations and ``fext`` and ``exp6`` on a ``pin.Motion``; the compiled one
 (:mod:`swmr.compiled.integrator`) ``rnea`` at zero acceleration without ``fext`` and
-``exp6`` on the array: each step is divided by its own engine's floor. The step is
-``result.info["us_per_step"]`` of a run that records only its first and last sample
-(``output_dt = duration``). A run recording every step (``output_dt = dt``) gives the
-cost of one recorded sample: the difference of the two runs' loop wall time over the
-difference of their sample counts (and, incl. the table build, of their whole calls).
+``exp6`` on the array: each step is divided by its own engine's floor.
 
-Each round, per engine: the floor, the step-only run, the floor again, the run recording
-every step. A round's ratio is its step over the mean of the two floors around it (this
-machine's load changes within seconds); the table shows medians over rounds (of the ratios
-too).
+All figures are CPU time of this process (``time.process_time``): on a shared machine the
+other processes deschedule this one, which wall time counts and CPU time does not. The step:
+three ``simulate`` calls with the same setup, one step, the whole run recording only its
+ends (``output_dt = duration``) and recording every step (``output_dt = dt``);
+us/step = (whole - one step) / (n - 1) and the cost of one recorded sample =
+(every step - whole) / (n - 1), the data-contract table built at the end included. The
+run's own ``result.info["us_per_step"]`` (wall time) is printed beside.
+
+Each round, per engine: the floor, the three runs, the floor again. The table shows the best
+(smallest) figure over the rounds, the least disturbed by the machine's other load (CPU time
+too varies with it: shared caches, a virtual machine's stolen time), and step/floor of the
+bests; beside it the median over rounds of each round's step over the mean of the two floors
+around it.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import platform
 import statistics
 import time
 
@@ -68,8 +72,13 @@ def step_floor_calls(model, data, fext, q, v, a, xi, engine="compiled"):
             pin.Jlog6(pin.exp6(xi[:6]))
 
 
+CLOCK = time.process_time
+"""The clock of every figure: this process's CPU time, so that the other processes of a shared
+machine (descheduling us) do not enter the costs; wall times are printed beside."""
+
+
 def time_floor(model, data, fext, states, h):
-    """Microseconds per step of each engine's floor and per call of its parts, over ``states`` = [(q, v, a)]."""
+    """CPU microseconds per step of each engine's floor and per call of its parts, over ``states`` = [(q, v, a)]."""
     xis = [h * v for _, v, _ in states]
     zero = np.zeros(model.nv)
     parts = {
@@ -82,23 +91,53 @@ def time_floor(model, data, fext, states, h):
     }
     out = {}
     for engine in ENGINES:
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         for (q, v, a), xi in zip(states, xis):
             step_floor_calls(model, data, fext, q, v, a, xi, engine)
-        out[f"floor per step: {engine}"] = 1e6 * (time.perf_counter() - t0) / len(states)
+        out[f"floor per step: {engine}"] = 1e6 * (CLOCK() - t0) / len(states)
     for name, fn in parts.items():
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         for (q, v, a), xi in zip(states, xis):
             fn(q, v, a, xi)
-        out[name] = 1e6 * (time.perf_counter() - t0) / len(states)
+        out[name] = 1e6 * (CLOCK() - t0) / len(states)
     return out
 
 
-def run(scenario, robot, engine, output_dt):
-    """One simulate() call: (its info, the whole call's wall time [s], the Result)."""
-    t0 = time.perf_counter()
-    res = simulate(scenario.replace(output_dt=output_dt), robot=robot, engine=engine)
-    return res.info, time.perf_counter() - t0, res
+def cpu_run(scenario, **kw):
+    """One ``simulate(scenario, **kw)``: ``(CPU seconds of the whole call, its info)``."""
+    t0 = CLOCK()
+    info = simulate(scenario, **kw).info
+    return CLOCK() - t0, info
+
+
+def cpu_per_step(call, scenario) -> tuple[float, dict]:
+    """CPU microseconds per step of ``call(scenario)`` (a simulate-like function returning a Result),
+    recording only its ends: (whole run - a one-step run of the same setup) / (n - 1); and the
+    whole run's info."""
+    h, n = scenario.dt, round(scenario.duration / scenario.dt)
+    t0 = CLOCK()
+    call(scenario.replace(duration=h, output_dt=h))
+    t1 = CLOCK()
+    info = call(scenario.replace(output_dt=scenario.duration)).info
+    t2 = CLOCK()
+    return 1e6 * ((t2 - t1) - (t1 - t0)) / (n - 1), info
+
+
+def cpu_step_and_sample(scenario, robot, engine, initial_state=None):
+    """CPU microseconds per step and per recorded sample of ``simulate`` on ``engine``, and the info
+    of the step-only run.
+
+    Three calls with the same setup: one step (2 samples), the whole run recording only its ends
+    (2 samples) and recording every step (n + 1): the setup cancels in the differences, so
+    us/step = (whole - one) / (n - 1) and us/sample = (every - whole) / (n - 1) (the table built
+    at the end included).
+    """
+    h, n = scenario.dt, round(scenario.duration / scenario.dt)
+    kw = {"robot": robot, "engine": engine, "initial_state": initial_state}
+    one, _ = cpu_run(scenario.replace(duration=h, output_dt=h), **kw)
+    whole, info = cpu_run(scenario.replace(output_dt=scenario.duration), **kw)
+    every, info_every = cpu_run(scenario.replace(output_dt=h), **kw)
+    return 1e6 * (whole - one) / (n - 1), 1e6 * (every - whole) / (n - 1), info, info_every
 
 
 def main(argv=None) -> dict:
@@ -115,6 +154,8 @@ def main(argv=None) -> dict:
 
     scenario = Scenario.paper().replace(duration=args.duration, **({"dt": args.dt} if args.dt else {}))
     h, T = scenario.dt, scenario.duration
+    if round(T / h) < 2:
+        parser.error("--duration must be at least two steps")
     robot = build_robot(scenario.robot)
     dyn = RobotDynamics(robot, scenario)  # a Data and an fext of the model, as a step uses
     model, data, fext = robot.model, dyn.data, dyn.fext
@@ -123,33 +164,31 @@ def main(argv=None) -> dict:
     # the states the steps start from, for the floor: a run recording every step
     res = simulate(scenario.replace(output_dt=h), robot=robot, engine="python")
     states = list(zip(res.q[:-1], res.v[:-1], res.a[:-1]))
-    samples = {e: {"step": [], "every": [], "sample_loop": [], "sample_call": [], "floor": [], "ratio": []}
+    samples = {e: {"step": [], "sample": [], "wall_step": [], "wall_every": [], "floor": [], "ratio": []}
                for e in ENGINES}
     engine_ran = {}
     floor_rounds = []
     for _ in range(args.rounds):
         for engine in ENGINES:
-            before = time_floor(model, data, fext, states, h)  # the floor brackets the step's run
-            info_none, call_none, _ = run(scenario, robot, engine, T)
+            before = time_floor(model, data, fext, states, h)  # the floor brackets the runs
+            step, sample, info, info_every = cpu_step_and_sample(scenario, robot, engine)
             after = time_floor(model, data, fext, states, h)
-            info_every, call_every, _ = run(scenario, robot, engine, h)
             floor_rounds += [before, after]
-            n_extra = (info_every["steps"] + 1) - 2  # samples recorded: every step + the last, against 2
-            kind = info_none["engine"]  # the calls of the engine that ran
+            kind = info["engine"]  # the calls of the engine that ran
             fl = 0.5 * (before["floor per step: " + kind] + after["floor per step: " + kind])
             s = samples[engine]
-            s["step"].append(info_none["us_per_step"])
+            s["step"].append(step)
+            s["sample"].append(sample)
             s["floor"].append(fl)
-            s["ratio"].append(info_none["us_per_step"] / fl)
-            s["every"].append(info_every["us_per_step"])
-            s["sample_loop"].append(1e6 * (info_every["wall_time"] - info_none["wall_time"]) / n_extra)
-            s["sample_call"].append(1e6 * (call_every - call_none) / n_extra)
-            engine_ran[engine] = (kind, info_none.get("engine_note", ""))
+            s["ratio"].append(step / fl)
+            s["wall_step"].append(info["us_per_step"])
+            s["wall_every"].append(info_every["us_per_step"])
+            engine_ran[engine] = (kind, info.get("engine_note", ""))
 
-    med = lambda xs: statistics.median(xs)  # noqa: E731
-    floor = {k: med([r[k] for r in floor_rounds]) for k in floor_rounds[0]}
-    print(f"paper manoeuvre, {T:g} s simulated, dt = {1e3 * h:g} ms, {int(round(T / h))} steps per run; "
-          f"median of {args.rounds} interleaved rounds; pinocchio {pin.__version__}, {platform.processor() or platform.machine()}")
+    med, best = statistics.median, min
+    floor = {k: best([r[k] for r in floor_rounds]) for k in floor_rounds[0]}
+    print(f"paper manoeuvre, {T:g} s simulated, dt = {1e3 * h:g} ms, {round(T / h)} steps per run; "
+          f"CPU time, best of {args.rounds} interleaved rounds; pinocchio {pin.__version__}")
     print("\nPinocchio floor of one step (the same calls a step makes, on the run's states)")
     print(f"{'call':<32}{'us per call':>12}{'calls/step':>12}")
     for name, n in (("crba", 4), ("rnea (a, fext): python", 4), ("rnea (a = 0): compiled", 4), ("integrate", 4),
@@ -158,32 +197,33 @@ def main(argv=None) -> dict:
     for engine in ENGINES:
         print(f"{'floor per step: ' + engine:<32}{floor['floor per step: ' + engine]:>12.2f}")
 
-    print(f"\n{'engine asked':<14}{'engine ran':<14}{'us/step':>10}{'floor':>9}{'step/floor':>12}"
-          f"{'us/step, every':>16}{'us/sample':>11}{'incl. table':>13}")
+    print(f"\n{'engine asked':<14}{'engine ran':<12}{'us/step':>9}{'floor':>8}{'step/floor':>12}{'(median)':>10}"
+          f"{'us/sample':>11}{'wall us/step':>14}{'wall, every':>13}")
     table = {}
     for engine in ENGINES:
         s = samples[engine]
-        step = med(s["step"])
         row = {
             "engine_ran": engine_ran[engine][0], "engine_note": engine_ran[engine][1],
-            "us_per_step": step, "floor_us_per_step": med(s["floor"]), "step_over_floor": med(s["ratio"]),
-            "us_per_step_recording_every_step": med(s["every"]),
-            "us_per_sample_in_loop": med(s["sample_loop"]), "us_per_sample_incl_table": med(s["sample_call"]),
-            "rounds": {k: v for k, v in s.items()},
+            "us_per_step": best(s["step"]), "floor_us_per_step": best(s["floor"]),
+            "step_over_floor": best(s["step"]) / best(s["floor"]), "step_over_floor_median_of_rounds": med(s["ratio"]),
+            "us_per_sample": best(s["sample"]), "wall_us_per_step": med(s["wall_step"]),
+            "wall_us_per_step_recording_every_step": med(s["wall_every"]), "rounds": dict(s),
         }
         table[engine] = row
-        print(f"{engine:<14}{row['engine_ran']:<14}{step:>10.1f}{row['floor_us_per_step']:>9.1f}"
-              f"{row['step_over_floor']:>11.1f}x{row['us_per_step_recording_every_step']:>16.1f}"
-              f"{row['us_per_sample_in_loop']:>11.1f}{row['us_per_sample_incl_table']:>13.1f}")
+        print(f"{engine:<14}{row['engine_ran']:<12}{row['us_per_step']:>9.1f}{row['floor_us_per_step']:>8.1f}"
+              f"{row['step_over_floor']:>11.1f}x{row['step_over_floor_median_of_rounds']:>9.1f}x"
+              f"{row['us_per_sample']:>11.1f}{row['wall_us_per_step']:>14.1f}"
+              f"{row['wall_us_per_step_recording_every_step']:>13.1f}")
     for engine in ENGINES:
         if engine_ran[engine][1]:
             print(f"note ({engine}): {engine_ran[engine][1]}")
-    print("\nus/step: loop wall time / steps of a run recording 2 samples (output_dt = duration);"
-          "\nus/step, every: the same recording every step (output_dt = dt); us/sample: the extra"
-          "\nloop time per recorded sample; incl. table: the extra whole-call time per sample"
-          "\n(the data-contract table built at the end included). Target (issue 13): step/floor <= 3.")
-    out = {"duration": T, "dt": h, "rounds": args.rounds, "floor": floor, "floor_rounds": floor_rounds,
-           "engines": table, "pinocchio": pin.__version__}
+    print("\nus/step, us/sample: CPU time of the step alone and of one recorded sample (the difference of"
+          "\nruns recording 2 and every sample, the table built at the end included), best of the rounds;"
+          "\nstep/floor: of the bests; (median): the median over rounds of each round's step against the floor"
+          "\ntimed just before and after it; wall us/step: result.info['us_per_step'] (median) of the run"
+          "\nrecording its ends, and of the one recording every step. Target (issue 13): step/floor <= 3.")
+    out = {"clock": "process_time", "duration": T, "dt": h, "rounds": args.rounds, "floor": floor,
+           "floor_rounds": floor_rounds, "engines": table, "pinocchio": pin.__version__}
     if args.json:
         with open(args.json, "w") as f:
             json.dump(out, f, indent=2)

@@ -20,7 +20,13 @@ the ends); the slope of us/step against samples per step is the cost of one reco
 against the Pinocchio calls a sample adds (one more ``crba + rnea`` for the sample's full
 evaluation, ``rnea + forwardKinematics`` for the arm wrenches).
 
-Rounds interleave everything; the tables give medians over rounds.
+All times are CPU time of this process (``time.process_time``; other processes of a shared
+machine deschedule this one, which wall time would count); a run's us/step is the difference
+of the whole run and a one-step run of the same setup over the steps between
+(:func:`bench_floor.cpu_per_step`; for the output rate the one-step run is subtracted from
+each rate's run, so a sample's cost includes the table built at the end). Rounds interleave
+everything; the tables give the best (smallest) figure of each over the rounds, the least
+disturbed by the machine's other load (CPU time varies with it too: shared caches, stolen time).
 """
 
 from __future__ import annotations
@@ -28,11 +34,10 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import statistics
-import time
 
 import numpy as np
 import pinocchio as pin
+from bench_floor import CLOCK, cpu_per_step, step_floor_calls
 
 from swmr import PAPER, ArmParams
 from swmr.dynamics import RobotDynamics
@@ -40,8 +45,6 @@ from swmr.maneuver import Maneuver, QuinticTrajectory, Scenario, SpeedProfile
 from swmr.model import build_robot
 from swmr.simulate import simulate, static_equilibrium
 from swmr.terrain import PaperTerrain
-
-from bench_floor import step_floor_calls
 
 ENGINES = ("python", "compiled")
 AXES = ((0, 0, 1), (0, -1, 0), (0, -1, 0), (1, 0, 0), (0, -1, 0), (1, 0, 0))
@@ -81,13 +84,13 @@ def scenario_of(params, duration: float) -> Scenario:
 
 
 def time_calls(fn, states, min_calls=400) -> float:
-    """Microseconds per call of ``fn(q, v, a)`` over ``states`` (cycled to ``min_calls`` calls)."""
+    """CPU microseconds per call of ``fn(q, v, a)`` over ``states`` (cycled to ``min_calls`` calls)."""
     reps = max(1, -(-min_calls // len(states)))
-    t0 = time.perf_counter()
+    t0 = CLOCK()
     for _ in range(reps):
         for q, v, a in states:
             fn(q, v, a)
-    return 1e6 * (time.perf_counter() - t0) / (reps * len(states))
+    return 1e6 * (CLOCK() - t0) / (reps * len(states))
 
 
 def slope(x, y) -> float:
@@ -106,14 +109,16 @@ class Case:
         dyn = RobotDynamics(self.robot, self.scenario)
         self.data, self.fext = dyn.data, dyn.fext
         self.state0 = tuple(np.array(x) for x in static_equilibrium(dyn, 0.0))
-        every = max(1, int(round(duration / self.scenario.dt)) // 40)
+        every = max(1, round(duration / self.scenario.dt) // 40)
         res = simulate(self.scenario.replace(output_dt=every * self.scenario.dt), robot=self.robot,
                        initial_state=self.state0, engine="python")  # states to time Pinocchio on
         self.states = list(zip(res.q, res.v, res.a))
 
     def step_us(self, engine):
-        info = simulate(self.scenario, robot=self.robot, initial_state=self.state0, engine=engine).info
-        return info["us_per_step"], info["engine"]
+        """CPU microseconds per step (:func:`bench_floor.cpu_per_step`) and the engine that ran."""
+        us, info = cpu_per_step(
+            lambda sc: simulate(sc, robot=self.robot, initial_state=self.state0, engine=engine), self.scenario)
+        return us, info["engine"]
 
     def pinocchio_us(self):
         model, data, fext, h = self.robot.model, self.data, self.fext, self.scenario.dt
@@ -134,7 +139,7 @@ def main(argv=None) -> dict:
     parser.add_argument("--configs", default="2x3,2x6,4x3,4x6,8x3,8x6",
                         help="robots NxP (N arms of P joints), comma separated (default 2x3,2x6,4x3,4x6,8x3,8x6)")
     parser.add_argument("--duration", type=float, default=1.0, help="simulated time per run [s] (default 1)")
-    parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds (default 3)")
+    parser.add_argument("--rounds", type=int, default=5, help="interleaved rounds (default 5)")
     parser.add_argument("--output-every", default="1,2,5,20",
                         help="steps per recorded sample for the output-rate table (default 1,2,5,20; plus only the ends)")
     parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON to PATH")
@@ -157,7 +162,8 @@ def main(argv=None) -> dict:
     paper = Scenario.paper()
     paper_robot = build_robot(paper.robot)
     paper_dyn = RobotDynamics(paper_robot, paper)
-    n_paper = int(round(paper.duration / paper.dt))
+    paper_state = tuple(np.array(x) for x in static_equilibrium(paper_dyn, 0.0))
+    n_paper = round(paper.duration / paper.dt)
     everies = sorted(set(everies)) + [n_paper]
 
     step = {(c.label, e): [] for c in cases for e in ENGINES}
@@ -172,10 +178,15 @@ def main(argv=None) -> dict:
             cr, fl = case.pinocchio_us()
             pin_rnea[case.label].append(cr)
             pin_floor[case.label].append(fl)
-        for k in everies:
-            for engine in ENGINES:
-                info = simulate(paper.replace(output_dt=k * paper.dt), robot=paper_robot, engine=engine).info
-                out_rate[(k, engine)].append(info["us_per_step"])
+        for engine in ENGINES:
+            kw = {"robot": paper_robot, "engine": engine, "initial_state": paper_state}
+            t0 = CLOCK()
+            simulate(paper.replace(duration=paper.dt, output_dt=paper.dt), **kw)  # the setup alone
+            setup = CLOCK() - t0
+            for k in everies:
+                t0 = CLOCK()
+                info = simulate(paper.replace(output_dt=k * paper.dt), **kw).info
+                out_rate[(k, engine)].append(1e6 * (CLOCK() - t0 - setup) / (n_paper - 1))
                 ran[("paper", engine)] = info["engine"]
     # the Pinocchio calls a recorded sample adds, on the paper robot's states
     res = simulate(paper.replace(output_dt=20 * paper.dt), robot=paper_robot, engine="python")
@@ -189,9 +200,9 @@ def main(argv=None) -> dict:
 
     pin_sample = time_calls(sample_calls, list(zip(res.q, res.v, res.a)))
 
-    med = statistics.median
+    med = min  # the best of the rounds: the least disturbed by the machine's other load
     print(f"arm DOF scaling: {args.duration:g} s runs at dt = 5 ms (step alone: output_dt = duration); "
-          f"median of {args.rounds} interleaved rounds")
+          f"CPU us per step, best of {args.rounds} interleaved rounds")
     print(f"{'robot':<7}{'arm DOF':>8}{'nv':>5}{'python':>10}{'compiled':>10}{'4x(crba+rnea)':>15}{'floor':>8}"
           f"{'py/pin':>8}   ran (compiled)")
     table = []
@@ -207,7 +218,7 @@ def main(argv=None) -> dict:
     dof = [r["arm_dof"] for r in table]
     s_pin, s_floor = slope(dof, [r["crba_rnea_us_per_step"] for r in table]), slope(dof, [r["floor_us_per_step"] for r in table])
     slopes = {"crba_rnea": s_pin, "floor": s_floor}
-    print(f"\nextra cost per arm DOF [us per step per DOF] (least-squares slope over the robots):")
+    print("\nextra cost per arm DOF [us per step per DOF] (least-squares slope over the robots):")
     print(f"  4 x (crba + rnea)        {s_pin:8.2f}")
     print(f"  the whole Pinocchio floor{s_floor:8.2f}")
     for e in ENGINES:
