@@ -17,7 +17,9 @@ swmr's two engines share the Python reference (they agree to 1e-12); model C has
 The errors are read at samples every ``lcm(dts)``; the wall time is that of a second run
 at the same dt recording only its ends (``output_dt = duration``), its loop
 (``result.info["wall_time"]``), so that it is the steps' cost, not the samples' (a recorded
-sample costs more than a step: ``bench_floor.py``). A step that ``swmr.simulate`` refuses (:func:`swmr.simulate.check_step`) is
+sample costs more than a step: ``bench_floor.py``). Beside it, the CPU time of the steps
+(``time.process_time``, the run less a one-step run of the same setup: on a shared machine
+the wall time counts the other processes too) and its real-time factor. A step that ``swmr.simulate`` refuses (:func:`swmr.simulate.check_step`) is
 reported as refused; ``--unchecked`` runs it anyway (with the check switched off), to show
 where RK4 itself stops being stable. The plot (matplotlib) goes to ``--plot``, default
 ``results/bench_work_precision.png`` (``results/`` is not committed).
@@ -36,6 +38,7 @@ import time
 from fractions import Fraction
 
 import numpy as np
+from bench_floor import cpu_per_step
 
 import swmr.simulate as swmr_simulate
 from swmr.errors import SimulationDiverged, StepTooLarge
@@ -151,12 +154,15 @@ def main(argv=None) -> dict:
                 row["status"] = res
             else:
                 pos, att = errors(res, refs["model C" if engine == "model C" else "swmr"])
-                timed = min((run(engine, sc.replace(output_dt=args.duration), robot) for _ in range(args.repeat)),
-                            key=lambda r: r.info["wall_time"])  # the steps alone, the fastest of --repeat
-                wall = timed.info["wall_time"]
+                walls, cpus = [], []
+                for _ in range(args.repeat):  # the steps alone, the fastest of --repeat
+                    cpu_us, info = cpu_per_step(lambda s_, e=engine: run(e, s_, robot), sc)
+                    walls.append(info["wall_time"])
+                    cpus.append(cpu_us * info["steps"] * 1e-6)
+                wall, cpu = min(walls), min(cpus)
                 row.update(status="ok", ran=res.info["engine"], pos_err_m=pos, att_err_rad=att, wall_s=wall,
-                           wall_with_samples_s=res.info["wall_time"], us_per_step=1e6 * wall / timed.info["steps"],
-                           real_time_factor=args.duration / wall)
+                           cpu_s=cpu, wall_with_samples_s=res.info["wall_time"], us_per_step=1e6 * wall / info["steps"],
+                           real_time_factor=args.duration / wall, real_time_factor_cpu=args.duration / cpu)
             rows.append(row)
 
     print(f"paper manoeuvre, {args.duration:g} s, samples every {float(out_ms):g} ms; reference: the same model "
@@ -164,13 +170,13 @@ def main(argv=None) -> dict:
           + ("; step check OFF (--unchecked)" if args.unchecked else ""))
     print(f"largest dt that swmr.simulate's step check admits for this robot: {1e3 * dt_admitted:.4g} ms")
     print(f"{'engine':<15}{'dt [ms]':>8}{'pos err [m]':>13}{'att err [rad]':>15}{'wall [s]':>10}{'us/step':>9}"
-          f"{'RTF':>8}   ran")
+          f"{'RTF':>8}{'RTF cpu':>9}   ran")
     for r in rows:
         if r["status"] != "ok":
             print(f"{r['engine']:<15}{r['dt_ms']:>8g}   {r['status']}")
             continue
         print(f"{r['engine']:<15}{r['dt_ms']:>8g}{r['pos_err_m']:>13.2e}{r['att_err_rad']:>15.2e}{r['wall_s']:>10.3f}"
-              f"{r['us_per_step']:>9.1f}{r['real_time_factor']:>8.1f}   {r['ran']}")
+              f"{r['us_per_step']:>9.1f}{r['real_time_factor']:>8.1f}{r['real_time_factor_cpu']:>9.1f}   {r['ran']}")
     best = {}
     for engine in engines:
         ok = [r for r in rows if r["engine"] == engine and r["status"] == "ok"
@@ -178,7 +184,8 @@ def main(argv=None) -> dict:
         best[engine] = max(ok, key=lambda r: r["dt_ms"]) if ok else None
     print(f"\nreal-time factor at the largest dt with errors <= {TOL:g} m / {TOL:g} rad (target >= 100, one core):")
     for engine, r in best.items():
-        print(f"  {engine:<15}" + (f"{r['real_time_factor']:.1f} at dt = {r['dt_ms']:g} ms ({r['ran']})" if r else "none"))
+        print(f"  {engine:<15}" + (f"{r['real_time_factor']:.1f} (wall), {r['real_time_factor_cpu']:.1f} (CPU time) "
+                                   f"at dt = {r['dt_ms']:g} ms ({r['ran']})" if r else "none"))
     if "swmr" in refs and "model C" in refs:
         pos, att = errors(refs["model C"], refs["swmr"])
         print(f"model C's reference against swmr's (the two models' difference, not a step error): "
