@@ -250,19 +250,17 @@ def _arm(R, lin_acc, w0, wd0, q, qd, qdd, ee, geo, s, P, out):
 def _all_arms(R, lin_acc, w0, wd0, qj, qdj, qddj, ee, geo, ints):
     """Every arm's ``[f, n, tau]`` rows, then its ``[n_1, f_1, 0]`` row, from the base's world
     motion and the joints' values (J,)."""
-    J = geo.shape[0]
-    out = np.empty((J + ee.shape[0], 7))
-    s = 0
-    while s < J:
-        k = ints[s, ARM]
-        P = 1
-        while s + P < J and ints[s + P, ARM] == k:
-            P += 1
+    J, n_arms = geo.shape[0], ee.shape[0]
+    out = np.empty((J + n_arms, 7))
+    starts = np.zeros(n_arms + 1, dtype=np.int64)  # arm k on rows starts[k] .. starts[k+1]-1
+    for r in range(J):
+        starts[ints[r, ARM] + 1] = r + 1
+    for k in range(n_arms):  # (s, P from an array: int64, so _arm is compiled for one signature)
+        s, P = starts[k], starts[k + 1] - starts[k]
         _arm(R, lin_acc, w0, wd0, qj[s:s + P], qdj[s:s + P], qddj[s:s + P], ee[k], geo, s, P, out)
         for i in range(3):  # W_1 = [n_1; f_1]
             out[J + k, i], out[J + k, 3 + i] = out[s, 3 + i], out[s, i]
         out[J + k, 6] = 0.0
-        s += P
     return out
 
 
@@ -338,4 +336,7 @@ def wrenches_from_motion(R, nudot_base, omega_base, qj, qdj, qddj, ee, geo, ints
     Returns:
         ``(J + n_arms, 7)`` as :func:`wrenches_from_pinocchio` (no finiteness check: NaN propagates).
     """
-    return _all_arms(R, nudot_base[0:3], omega_base, nudot_base[3:6], qj, qdj, qddj, ee, geo, ints)
+    # writable copies: _all_arms then has the argument types of wrenches_from_pinocchio's call,
+    # so it is compiled once for both entry points
+    return _all_arms(R.copy(), nudot_base[0:3].copy(), omega_base.copy(), nudot_base[3:6].copy(),
+                     qj.copy(), qdj.copy(), qddj.copy(), ee, geo, ints)
