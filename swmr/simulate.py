@@ -549,7 +549,7 @@ def _run(scenario, dyn, integ, q, v, progress, sink, stop: StopRequest) -> Resul
     try:
         for k in range(n_steps + 1):
             t = k * h
-            if stop.signum is not None:
+            if stop.signum is not None and k > 0:  # the initial sample is always kept
                 name = signal.Signals(stop.signum).name
                 partial = rec.result(scenario, info(k, "interrupted"))
                 raise SimulationInterrupted(
