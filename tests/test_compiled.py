@@ -166,9 +166,10 @@ def test_the_paper_manoeuvre_equals_the_python_run():
     _compare_runs(Scenario.paper(), duration=8.0)
 
 
-@pytest.mark.parametrize("name", ["tipover.toml", "ur5_panda.toml"])
+@pytest.mark.parametrize("name", ["tipover.toml", "ur5_panda.toml", "tiago.toml"])
 def test_the_scenario_files_equal_the_python_run(name):
-    """The tip-over (wheels leave the ground, the run ends physically invalid) and URDF arms."""
+    """The tip-over (wheels leave the ground, the run ends physically invalid), URDF arms on the
+    paper base, and a whole robot from its URDF (TIAGo: base, arm and torso from the file)."""
     sc = load_scenario(ROOT / "scenarios" / name)
     want, got = _compare_runs(sc, duration=7.0 if name == "tipover.toml" else 1.0)
     if name == "tipover.toml":  # to the last sample on three wheels (6.62 s) and beyond, two wheels
