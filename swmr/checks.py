@@ -126,15 +126,123 @@ class _LiftOff:
     start: float | None = None
 
 
+# --- the checks of one ordinary sample, compiled ---------------------------------------------------
+
+
+def _scan_kernel(q, v, tau, centre, ground, kind, p, gx, gy, gz, idx, limits):
+    """The values of the below_ground, joint_limits, suspension_stroke and joint_rates checks of one
+    sample that passes them all (numba, compiled by :func:`_compiled_scan`; plain Python here).
+
+    The same operations, in the same order, as :meth:`PlausibilityMonitor._below_ground`,
+    ``_joints``, ``_stroke`` and ``_rates`` on a finite sample; the base CM's ground from
+    :func:`swmr.compiled.terrain.height_slope` (the terrain's own ``height_and_slope``, to the bit),
+    or ``p[0]`` for ``kind`` -1 (a terrain that does not pack: the caller asked it).
+
+    Args:
+        q, v: The state; tau: the arm torques ``(n,)`` (``Evaluation.tau_arm``).
+        centre, ground: ``Evaluation.wheel_centre`` ``(4, 3)`` and ``Evaluation.ground`` ``(4,)`` [m].
+        kind, p, gx, gy, gz: The packed terrain (:class:`swmr.compiled.terrain.PackedTerrain`).
+        idx: ``[iq_arm (n), iv_arm (n), iq_s (4)]``; limits: ``(4, n)`` lower, upper, velocity and
+            effort limits (``inf`` where none).
+
+    Returns:
+        ``(ok, k_clear, clear, k_joint, m_joint, x_joint, k_stroke, s_stroke, worst_rate, k_rate,
+        torque)``: ``ok`` False when a value is not finite or a check fails, or a limit is 0 (the
+        caller then runs the checks themselves, which say what); ``k_joint`` -2 without arm joints.
+        The stroke (a soft limit) is the caller's to compare with ``s_stroke``.
+    """
+    bad = (False, 0, 0.0, 0, 0.0, 0.0, 0, 0.0, 0.0, 0, False)
+    n = tau.shape[0]
+    bx, by, bz = q[0], q[1], q[2]
+    if not (math.isfinite(bx) and math.isfinite(by) and math.isfinite(bz)):
+        return bad
+    if kind < 0:
+        base_ground = p[0]
+    else:
+        base_ground, _, _, status = _height_slope(kind, p, gx, gy, gz, bx, by)
+        if status != 0:  # off a heightmap: the wheels are on it (or the step would have stopped)
+            base_ground = -math.inf
+    # below_ground: the smallest clearance, the first one on a tie
+    k_clear, clear = 0, bz - base_ground
+    if not clear >= 0.0:
+        return bad
+    for i in range(4):
+        h = centre[i, 2] - ground[i]
+        if not (h >= 0.0 and math.isfinite(h)):
+            return bad
+        if h < clear:
+            k_clear, clear = i + 1, h
+    # joint_limits: the joint closest to its limits (-1: every margin infinite)
+    k_joint, m_joint, x_joint = -2, 0.0, 0.0
+    if n > 0:
+        k_joint, m_joint = -1, math.inf
+        for i in range(n):
+            x = q[idx[i]]
+            if not math.isfinite(x):
+                return bad
+            lo, hi = x - limits[0, i], limits[1, i] - x
+            mi = min(lo, hi)  # Python's min(lo, hi)
+            if not mi >= 0.0:
+                return bad
+            if mi < m_joint:
+                k_joint, m_joint = i, mi
+        x_joint = q[idx[k_joint if k_joint >= 0 else n - 1]]
+    # suspension_stroke: the largest |travel|, the first one on a tie
+    k_stroke, s_stroke = 0, q[idx[2 * n]]
+    for i in range(4):
+        s = q[idx[2 * n + i]]
+        if not math.isfinite(s):
+            return bad
+        if abs(s) > abs(s_stroke):
+            k_stroke, s_stroke = i, s
+    # joint_rates: the largest ratio to its limit, the rate before the torque of a joint
+    worst, k_rate, torque = 0.0, 0, False
+    for i in range(n):
+        r, t = abs(v[idx[n + i]]), abs(tau[i])
+        if not (math.isfinite(r) and math.isfinite(t)) or limits[2, i] == 0.0 or limits[3, i] == 0.0:
+            return bad
+        ratio = r / limits[2, i]
+        if not ratio <= worst:
+            worst, k_rate, torque = ratio, i, False
+        ratio = t / limits[3, i]
+        if not ratio <= worst:
+            worst, k_rate, torque = ratio, i, True
+    if not worst <= 1.0:
+        return bad
+    return True, k_clear, clear, k_joint, m_joint, x_joint, k_stroke, s_stroke, worst, k_rate, torque
+
+
+_height_slope = None  # swmr.compiled.terrain.height_slope, once numba is imported
+_SCAN = None
+
+
+def _compiled_scan():
+    """:func:`_scan_kernel` compiled by numba (cached in ``__pycache__``; numba and the compiled
+    terrain are imported with the first monitor, not with swmr)."""
+    global _SCAN, _height_slope
+    if _SCAN is None:
+        import numba
+
+        from swmr.compiled.terrain import height_slope
+
+        _height_slope = height_slope
+        _SCAN = numba.njit(cache=True)(_scan_kernel)
+    return _SCAN
+
+
 class PlausibilityMonitor:
     """Runs the plausibility checks on the samples of one simulation.
 
     Args:
         dyn: The :class:`swmr.dynamics.RobotDynamics` being integrated (terrain,
             parameters, joint indices).
+        compiled: Scan an ordinary sample (every check passed, every value finite) in one
+            compiled kernel (:func:`_scan_kernel`), with the same values; a sample that fails a
+            check, or holds a non-finite value, goes through the checks themselves. False: every
+            sample through the checks (the readable reference, the same results).
     """
 
-    def __init__(self, dyn):
+    def __init__(self, dyn, *, compiled: bool = True):
         params = dyn.params
         self.terrain = dyn.terrain
         self.iq_s = np.asarray(dyn.iq_s)
@@ -162,9 +270,23 @@ class PlausibilityMonitor:
             "wheel_lift_off": _Check("wheel_lift_off", hard=False),
         }
         self._air = {w: _LiftOff() for w in WHEEL_NAMES}
+        self._in_air = 0  # wheels with an open interval
         self._t_last: float | None = None
         self._n = 0
         self._reported = False
+        # the compiled scan of an ordinary sample (compiled=False: every sample through the checks)
+        self._scan = _compiled_scan() if compiled else None
+        from swmr.compiled.terrain import pack_terrain
+
+        packed = pack_terrain(self.terrain) if compiled else None
+        if packed is None:
+            self._terrain_args = None
+            self._axis_dummy, self._grid_dummy = np.array([0.0, 1.0]), np.zeros((2, 2))  # unused grid
+        else:
+            self._terrain_args = (packed.kind, packed.p, packed.gx, packed.gy, packed.gz)
+        n = len(names)
+        self._idx = np.concatenate((self.iq_arm, self.iv_arm, self.iq_s)).astype(np.int64) if n else np.asarray(self.iq_s, np.int64)
+        self._limits = np.array([self._lower, self._upper, self._rate_limits, self._effort_limits], dtype=float).reshape(4, n)
 
     # --- one sample -------------------------------------------------------------------------------
 
@@ -177,13 +299,16 @@ class PlausibilityMonitor:
             and the value; else None (also for later samples once one was returned).
         """
         t, q = float(t), np.asarray(q, dtype=float)
-        first = [
-            self._overturned(t, q),
-            self._below_ground(t, q, ev),
-            self._joints(t, q),
-        ]
-        self._stroke(t, q)
-        self._rates(t, np.asarray(v, dtype=float), ev)
+        if self._scan is None or not self._scanned(t, q, v, ev):
+            first = [
+                self._overturned(t, q),
+                self._below_ground(t, q, ev),
+                self._joints(t, q),
+            ]
+            self._stroke(t, q)
+            self._rates(t, np.asarray(v, dtype=float), ev)
+        else:
+            first = [self._overturned(t, q)]
         self._lift_off(t, ev)
         self._t_last = t
         self._n += 1
@@ -195,6 +320,43 @@ class PlausibilityMonitor:
         return PhysicallyInvalid(
             f"physically invalid at t = {t:.6g} s: {name}: {detail}", check=name, time=t, value=value
         )
+
+    def _scanned(self, t, q, v, ev) -> bool:
+        """The checks below_ground, joint_limits, suspension_stroke and joint_rates of a sample that
+        passes them, from the compiled scan; False (nothing done) for any other sample."""
+        as_c = np.ascontiguousarray
+        centre, ground = as_c(ev.wheel_centre, dtype=float), as_c(ev.ground, dtype=float)
+        if self._terrain_args is None:  # a terrain of the user's: asked here, as _below_ground does
+            if not (math.isfinite(q[0]) and math.isfinite(q[1])):
+                return False
+            try:
+                base = float(self.terrain.height_and_slope(np.array([q[0]]), np.array([q[1]]))[0][0])
+            except TerrainOutOfBounds:
+                base = -math.inf
+            terrain = (-1, np.array([base]), self._axis_dummy, self._axis_dummy, self._grid_dummy)
+        else:
+            terrain = self._terrain_args
+        ok, k_clear, clear, k_joint, m_joint, x_joint, k_stroke, s_stroke, worst, k_rate, torque = self._scan(
+            as_c(q), as_c(v, dtype=float), as_c(ev.tau_arm, dtype=float), centre, ground, *terrain, self._idx,
+            self._limits,
+        )
+        if not (ok and abs(s_stroke) <= self.stroke):  # the stroke: a soft finding, said by _stroke
+            return False
+        checks = self._checks
+        c = checks["below_ground"]
+        if c.key is None or -clear > c.key:  # as _Check.update decides (a NaN key stays)
+            c.update(-clear, clear, _clearance_detail, k_clear, clear, t)
+        if k_joint != -2:
+            c = checks["joint_limits"]
+            if c.key is None or -m_joint > c.key:
+                c.update(-m_joint, x_joint, self._joint_detail, k_joint, x_joint, m_joint, t)
+            c = checks["joint_rates"]
+            if c.key is None or worst > c.key:
+                c.update(worst, worst, self._rate_detail, k_rate, "torque" if torque else "rate", worst, t)
+        c = checks["suspension_stroke"]
+        if c.key is None or abs(s_stroke) > c.key:
+            c.update(abs(s_stroke), abs(s_stroke), _stroke_detail, k_stroke, s_stroke, t, self.stroke)
+        return True
 
     def _overturned(self, t, q):
         c = self._checks["base_overturned"]
@@ -290,16 +452,20 @@ class PlausibilityMonitor:
             c.failed(t, f"suspension {WHEEL_NAMES[k]} travel {s[k]:.4g} m beyond the stroke +-{self.stroke:.4g} m (bump stop)")
 
     def _lift_off(self, t, ev):
-        tire = np.asarray(ev.tire)
+        tire = np.asarray(ev.tire).tolist()
+        if not self._in_air and 0.0 not in tire:  # every wheel on the ground, as before: nothing to do
+            return
         for i, w in enumerate(WHEEL_NAMES):
             air = self._air[w]
             if tire[i] == 0.0:
                 if air.start is None:
                     air.start = t
+                    self._in_air += 1
                     self._checks["wheel_lift_off"].failed(t, f"wheel {w} in the air (zero tire force)")
             elif air.start is not None:
                 air.closed.append([air.start, t])
                 air.start = None
+                self._in_air -= 1
 
     # --- the summary ------------------------------------------------------------------------------
 

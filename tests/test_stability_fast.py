@@ -25,8 +25,8 @@ from swmr.simulate import simulate
 from swmr.stability import measures
 from swmr.stability.measures import (
     MEASURE_COLUMNS,
-    _inertia_about_axes,
     _edges,
+    _inertia_about_axes,
     edge_half_dimension,
     net_wrench_whole_system,
     stability_row,
@@ -344,3 +344,111 @@ def test_reference_inertia_about_the_edges_is_the_parallel_axis_theorem(paper_ro
     for name, p, axis in edges:
         r = (np.eye(3) - np.outer(axis, axis)) @ (c - p)
         assert got[name] == pytest.approx(axis @ I_c @ axis + m * r @ r, rel=1e-12)
+
+
+# --- the plausibility monitor's compiled scan -------------------------------------------------------
+
+
+class _UserFlat(swmr.terrain.Flat):
+    """A terrain of the user's (a subclass: it does not pack for the compiled queries)."""
+
+
+def _monitor_cases():
+    """(name, robot params, terrain): the paper terrain, a small heightmap (the base can stand off
+    it), a terrain that does not pack, and URDF arms with velocity and effort limits."""
+    from swmr.terrain import Heightmap
+
+    x, y = np.linspace(-3.0, 3.0, 7), np.linspace(-2.0, 2.0, 5)
+    bumpy = Heightmap(x, y, 0.05 * np.random.default_rng(0).normal(size=(7, 5)))
+    return [
+        ("paper", PAPER, swmr.Scenario.paper().terrain),
+        ("heightmap", PAPER, bumpy),
+        ("user_terrain", PAPER, _UserFlat(0.0)),
+        ("ur5_panda", _ur5_panda_params(), swmr.terrain.Flat(0.0)),
+    ]
+
+
+def _monitor_samples(dyn, rng, n=80):
+    """``n`` samples ``(t, q, v, ev)`` round the robot at rest: the first half ordinary, in the second
+    half some past a check
+    (base below the ground, a joint past its limit or its rates, travel past the stroke, a wheel
+    in the air, the base off a heightmap, overturned) and some with a NaN (state, torque, ground)."""
+    from swmr.equilibrium import static_equilibrium
+
+    q0, v0 = static_equilibrium(dyn)
+    ev0 = dyn.evaluate(0.0, q0, v0)
+    limits = np.array([lim for arm in dyn.params.arms for lim in arm.position_limits]).reshape(-1, 2)
+    middle = np.clip(q0[dyn.iq_arm], limits[:, 0] + 0.2, limits[:, 1] - 0.2)  # the Panda's home is outside
+    out = []
+    for k in range(n):
+        q, v = q0.copy(), rng.choice([0.03, 0.3]) * rng.normal(size=len(v0))  # rates or torques the worst
+        q[:2] += rng.normal(scale=0.5, size=2)
+        q[2] += rng.normal(scale=0.05)
+        q[dyn.iq_s] += rng.normal(scale=0.2, size=4)
+        q[dyn.iq_arm] = middle + rng.normal(scale=0.05, size=len(dyn.iq_arm))
+        tau = np.asarray(ev0.tau_arm) * rng.uniform(0.2, 2.4)  # the UR5 shoulder up to 0.95 of its effort limit
+        centre, ground, tire = ev0.wheel_centre.copy(), np.asarray(ev0.ground, float).copy(), ev0.tire.copy()
+        ground += rng.normal(scale=0.01, size=4)
+        kind = rng.integers(0, 12) if k >= n // 2 else rng.choice([10, 11])  # the first half ordinary
+        if kind == 10:  # ties: the first of equal travels and clearances is named
+            q[dyn.iq_s] = q[dyn.iq_s[0]]
+            centre[:, 2] = ground + 0.4
+        if kind == 0:
+            q[2] = -1.0  # base CM below the ground
+        elif kind == 1:
+            q[dyn.iq_arm[0]] = 20.0  # past any revolute limit
+        elif kind == 2:
+            v[dyn.iv_arm] *= 50.0  # rates past a URDF velocity limit
+        elif kind == 3:
+            q[dyn.iq_s[1]] = 0.7  # past the stroke
+        elif kind == 4:
+            tire[rng.integers(0, 4)] = 0.0  # a wheel in the air
+        elif kind == 5:
+            q[:2] = (40.0, 0.0)  # off the heightmap (the wheels' ground as it was)
+        elif kind == 6:
+            q[3:7] = (1.0, 0.0, 0.0, 0.0)  # upside down
+        elif kind == 7:
+            q[rng.integers(0, len(q))] = np.nan
+        elif kind == 8:
+            tau[0] = np.nan
+        elif kind == 9:
+            ground[2] = np.nan
+        out.append((0.01 * k, q, v, dataclasses.replace(ev0, tau_arm=tau, wheel_centre=centre, ground=ground, tire=tire)))
+    return out
+
+
+@pytest.mark.parametrize("case", range(4), ids=[c[0] for c in _monitor_cases()])
+def test_compiled_monitor_gives_the_checks_results(case):
+    """80 samples in a row (ordinary ones and ones past every check, NaN ones), on the paper terrain,
+    a heightmap the base can stand off, a terrain that does not pack, and URDF arms with velocity and
+    effort limits: the monitor with the compiled scan returns the same error at the same sample and
+    holds the same summary (every value, time and detail) after every sample as the one that runs
+    every check in Python; more than 40 samples went through the compiled scan, some not."""
+    from swmr.checks import PlausibilityMonitor
+    from tests.helpers import at_rest_scenario
+
+    name, params, terrain = _monitor_cases()[case]
+    robot = swmr.build_robot(params)
+    dyn = RobotDynamics(robot, at_rest_scenario(params, terrain=terrain))
+    fast, ref = PlausibilityMonitor(dyn), PlausibilityMonitor(dyn, compiled=False)
+    assert fast._scan is not None and ref._scan is None
+    assert (fast._terrain_args is None) == (name == "user_terrain")
+    kernel, passed = fast._scan, []
+
+    def counted(*args):
+        out = kernel(*args)
+        passed.append(out[0])
+        return out
+
+    fast._scan = counted
+    for t, q, v, ev in _monitor_samples(dyn, np.random.default_rng(case)):
+        e_fast, e_ref = fast.observe(t, q, v, ev), ref.observe(t, q, v, ev)
+        assert _error_fields(e_fast) == _error_fields(e_ref), t
+        assert repr(fast.entries()) == repr(ref.entries()), t  # repr: NaN values compare as text
+    assert sum(passed) > 40 and not all(passed), sum(passed)  # both paths taken
+
+
+def _error_fields(err):
+    if err is None:
+        return None
+    return str(err), err.check, err.time, repr(err.value)
