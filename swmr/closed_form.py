@@ -13,6 +13,11 @@ only: no Pinocchio algorithm (the geometry comes from :mod:`swmr.arm_geometry`;
 Pinocchio's q, v, a convert through
 :mod:`swmr.frames`).
 
+These numpy functions are the readable reference, and the definition. For a control loop,
+:class:`WrenchEvaluator` evaluates the same sums in a compiled kernel
+(:mod:`swmr.compiled.wrench`) in a few microseconds per state instead of hundreds;
+``tests/test_closed_form_compiled.py`` holds it equal to them to 1e-12.
+
 Conventions (the paper's): every vector is in the inertial (world) frame.
 ``nu = [Rdot_C0; omega_0; qdot]`` with ``Rdot_C0`` the world velocity of the base
 reference point C0 (the free-flyer origin: the base CM in swmr models) and
