@@ -316,3 +316,146 @@ def test_built_only_for_what_the_kernels_cover():
     assert ct.CompiledTireTraction.build(tire_robot, Tilted()) is None
     assert ct.CompiledTireTraction.build(build_robot(PAPER), Flat()) is None
     assert ct.CompiledTireTraction.build(tire_robot, Flat()) is not None
+
+
+# --- the compiled tire integrator (swmr.compiled.tire_step) ---------------------------------------
+
+def _dynamics(steering, terrain, prescribed=True):
+    from swmr.dynamics import RobotDynamics
+    from swmr.maneuver import Scenario
+
+    sc = Scenario.paper().replace(robot=dataclasses.replace(PAPER, traction="tire", steering=steering, tire=TIRE),
+                                  terrain=terrain, prescribed_arms=prescribed)
+    robot = build_robot(sc.robot)
+    return RobotDynamics(robot, sc), RobotDynamics(robot, sc)
+
+
+def _same_evaluation(got, ref):
+    for name in ("a", "tau_arm", "wheel_centre", "ground", "suspension", "tire", "drive", "z", "steer", "steer_torque"):
+        _close(name, getattr(got, name), getattr(ref, name), floor=1e-9)
+    _same_state(got.tires, ref.tires)
+
+
+@pytest.mark.parametrize("steering", ["ackermann", "skid"])
+@pytest.mark.parametrize("name, prescribed", [("paper", True), ("heightmap", True), ("bump", False)])
+def test_tire_integrator_equals_the_python_one(steering, name, prescribed):
+    """CompiledTireIntegrator against swmr.simulate.Integrator at 6 random states with random driver
+    commands (motor torques, steer angles), then locked: rates, evaluate (every Evaluation and
+    TireState field) and one 5 ms step (q, v, z), to 1e-12 of each quantity's scale; the arms
+    prescribed or computed-torque."""
+    from swmr.compiled.tire_step import CompiledTireIntegrator
+    from swmr.driver import DriveCommand
+    from swmr.simulate import Integrator
+
+    terrain = TERRAINS[name]
+    d_ref, d_got = _dynamics(steering, terrain, prescribed)
+    ref, got = Integrator(d_ref), CompiledTireIntegrator(d_got)
+    rng = np.random.default_rng(17)
+    for k in range(8):
+        q, v, z = _random_state(d_ref.robot, terrain, rng, X_RANGE[name])
+        command = DriveCommand(wheel_torque=rng.uniform(-8e3, 8e3, 4), steer_angle=0.1,
+                               steer_angles=rng.uniform(-0.3, 0.3, 4), locked=k >= 6)
+        v_ref, v_got = v.copy(), v.copy()
+        d_ref.apply_command(command, v_ref)
+        d_got.apply_command(command, v_got)
+        t = rng.uniform(0.0, 10.0)
+        a_ref, dz_ref = ref.rates(t, q, v_ref, z)
+        a_got, dz_got = got.rates(t, q, v_got, z)
+        _close("a", a_got, a_ref)
+        _close("dz", dz_got, dz_ref)
+        _same_evaluation(got.evaluate(t, q, v_got, z), ref.evaluate(t, q, v_ref, z))
+        for label, x, y in zip("qvz", got.step(t, q, v_got, 5e-3, a_got, z, dz_got),
+                               ref.step(t, q, v_ref, 5e-3, a_ref, z, dz_ref)):
+            _close(f"step {label}", x, y)
+    assert d_got.locked and got.describe()["engine"] == "compiled"
+
+
+@pytest.fixture
+def compiled_tire_engine(monkeypatch):
+    """simulate(engine="compiled") with the tire integrator hooked in (the lead's
+    swmr.compiled.compiled_integrator is not changed here)."""
+    import swmr.compiled
+    from swmr.compiled.tire_step import CompiledTireIntegrator, unsupported
+
+    original = swmr.compiled.compiled_integrator
+
+    def hooked(dyn, fallback):
+        if dyn.tire_traction and unsupported(dyn) is None:
+            return CompiledTireIntegrator(dyn)
+        return original(dyn, fallback)
+
+    monkeypatch.setattr(swmr.compiled, "compiled_integrator", hooked)
+
+
+def _runs(sc):
+    from swmr.simulate import simulate
+
+    return simulate(sc, engine="python"), simulate(sc, engine="compiled")
+
+
+def _level_then_bumpy():
+    """A heightmap level up to x = 2.5 m (a tire run starts in equilibrium on level ground), bumpy
+    0.5 m cells beyond, with a friction grid."""
+    rng = np.random.default_rng(8)
+    x = np.arange(-10.0, 30.01, 0.5)
+    y = np.arange(-8.0, 8.01, 0.5)
+    z = np.where(x[:, None] > 2.5, rng.normal(0.0, 0.02, (x.size, y.size)), 0.0)
+    return Heightmap(x, y, z, mu=rng.uniform(0.5, 1.0, (x.size, y.size)), source="level, then bumpy")
+
+
+RUN_TOLERANCE = {"paper": 1e-9, "brake": 1e-9, "skid": 1e-9, "skid on cells": 1e-5}
+"""Whole runs, per column, of its scale: rounding differences (the closed-form kinematics against
+Pinocchio's, an ulp) carried through the stiff tire and slip dynamics; measured 3e-13 (paper, 1 s),
+7e-11 (skid, paper terrain, 0.6 s). On heightmap cells the reference's own contact search is
+discontinuous: next to a cell edge, one ulp of a wheel centre flips its edge search (no edge / an
+edge contact) and moves the contact by 1.5e-6 m (measured at t = 0.54 s of the "skid on cells" run:
+swmr.tire.contact_point at x = 6.497702572675239 and at the next float), so the runs part by ~2e-6
+of the scale from there (measured 2.2e-6)."""
+
+
+@pytest.mark.parametrize("case", list(RUN_TOLERANCE))
+def test_tire_runs_equal_the_python_path(compiled_tire_engine, case):
+    """Whole runs, both engines: the paper manoeuvre with tire traction (1 s), a locked-wheel stop
+    (the lock at 0.3 s re-partitions the solve), a skid-steered robot on the paper terrain and onto
+    bumpy heightmap cells with a friction grid (0.6 s, the front wheels on them from 0.1 s); every
+    numeric column within RUN_TOLERANCE of its scale (its largest magnitude, at least 1 in SI units)."""
+    from swmr import standard_maneuvers
+    from swmr.maneuver import Scenario
+
+    paper = Scenario.paper()
+    tire_robot = dataclasses.replace(paper.robot, traction="tire")
+    skid = dataclasses.replace(tire_robot, steering="skid")
+    sc = {
+        "paper": lambda: paper.replace(name="paper_tire", robot=tire_robot, duration=1.0),
+        "brake": lambda: standard_maneuvers.brake(6.0, brake_time=0.3, duration=0.8),
+        "skid": lambda: paper.replace(name="skid", robot=skid, duration=0.6),
+        "skid on cells": lambda: paper.replace(name="skid", robot=skid, terrain=_level_then_bumpy(), duration=0.6),
+    }[case]()
+    ref, got = _runs(sc)
+    assert ref.info["engine"] == "python" and got.info["engine"] == "compiled"
+    a, b = ref.df, got.df
+    assert list(a.columns) == list(b.columns) and len(a) == len(b)
+    for col in a.select_dtypes("number").columns:
+        x, y = a[col].to_numpy(float), b[col].to_numpy(float)
+        scale = max(float(np.nanmax(np.abs(x))), 1.0)  # at least 1 in SI units: a pitch of ~1e-17 rad is noise
+        assert np.array_equal(np.isnan(x), np.isnan(y)), col
+        err = float(np.nanmax(np.abs(x - y)))
+        assert err <= RUN_TOLERANCE[case] * scale, (col, err, scale)
+
+
+def test_tire_integrator_refuses_what_it_does_not_cover():
+    """unsupported() names the reason: paper traction, a terrain of the user's own."""
+    from swmr.compiled.tire_step import CompiledTireIntegrator, unsupported
+    from swmr.dynamics import RobotDynamics
+    from swmr.maneuver import Scenario
+
+    class Own(Flat):
+        pass
+
+    paper = Scenario.paper()
+    assert "not tire traction" in unsupported(RobotDynamics(build_robot(paper.robot), paper))
+    sc = paper.replace(robot=dataclasses.replace(paper.robot, traction="tire"), terrain=Own())
+    dyn = RobotDynamics(build_robot(sc.robot), sc)
+    assert "the terrain Own has no compiled query" in unsupported(dyn)
+    with pytest.raises(ValueError, match="the compiled tire path cannot run this scenario: the terrain Own"):
+        CompiledTireIntegrator(dyn)
