@@ -30,8 +30,8 @@ from swmr.compiled.reference import course_keeper, quintic, speed_reference
 from swmr.compiled.terrain import friction_at, height_slope
 
 # rows of the work array W (each of length nv)
-XI, VS, KSUM, ASUM, ACC, TAU, TAUP, RHS, V0 = range(9)
-N_ROWS = 9
+XI, VS, KSUM, ASUM, ACC, TAU, TAUP, RHS, V0, QREF, VREF, AREF = range(12)
+N_ROWS = 12
 
 # layout of the integer parameters ip
 IP_NV, IP_NFREE, IP_NP, IP_PRESCRIBED, IP_KIND, IP_NSPEED = 0, 1, 2, 3, 4, 5
@@ -194,16 +194,25 @@ def _forces(t, q, v, W, out, fp, ip, tab, gz, gmu):
 
 
 @numba.njit(cache=True)
-def _prescribed(t, q, v, ip, fp, tab, a):
-    """The prescribed joints' accelerations at (t, q, v) into ``a`` (the arm reference, or the
-    computed-torque law's when the arms are torque-driven)."""
-    n_p = ip[IP_NP]
-    for m in range(n_p):
+def _reference_at(t, W, ip, tab):
+    """The arm reference at ``t`` [s] into ``W[QREF]``, ``W[VREF]``, ``W[AREF]`` (at the prescribed
+    joints' velocity indices), for the stage evaluated next at that time."""
+    for m in range(ip[IP_NP]):
         jv = ip[ip[IP_OFF_PV] + m]
-        qa, va, aa = _arm_reference(ip, tab, m, t)
+        W[QREF, jv], W[VREF, jv], W[AREF, jv] = _arm_reference(ip, tab, m, t)
+
+
+@numba.njit(cache=True)
+def _prescribed(q, v, W, ip, fp):
+    """The prescribed joints' accelerations at (q, v) into ``W[ACC]``: the arm reference held in
+    ``W[QREF:AREF + 1]``, or the computed-torque law's on it when the arms are torque-driven."""
+    a = W[ACC]
+    for m in range(ip[IP_NP]):
+        jv = ip[ip[IP_OFF_PV] + m]
+        aa = W[AREF, jv]
         if ip[IP_PRESCRIBED] == 0:
             jq = ip[ip[IP_OFF_PQ] + m]
-            aa = aa + fp[FP_KD] * (va - v[jv]) + fp[FP_KP] * (qa - q[jq])
+            aa = aa + fp[FP_KD] * (W[VREF, jv] - v[jv]) + fp[FP_KP] * (W[QREF, jv] - q[jq])
         a[jv] = aa
 
 
@@ -267,12 +276,12 @@ def _prepare(t_next, c_h, q0, v0, k, acc, W, ip, tab):
     for j in range(nv):
         xi[j] = c_h * k[j]
         vs[j] = v0[j] + c_h * acc[j]
+    _reference_at(t_next, W, ip, tab)
     if ip[IP_PRESCRIBED] != 0:
         for m in range(ip[IP_NP]):
             jv, jq = ip[ip[IP_OFF_PV] + m], ip[ip[IP_OFF_PQ] + m]
-            qa, va, _ = _arm_reference(ip, tab, m, t_next)
-            xi[jv] = qa - q0[jq]
-            vs[jv] = va
+            xi[jv] = W[QREF, jv] - q0[jq]
+            vs[jv] = W[VREF, jv]
 
 
 @numba.njit(cache=True)
@@ -286,18 +295,24 @@ def begin(t, h, q0, v0, a1, W, ip, tab):
 
 
 @numba.njit(cache=True)
-def rates(t, qs, M, nle, W, out, fp, ip, tab, gz, gmu):
-    """Accelerations at (t, qs, W[VS]) into ``W[ACC]`` (and the sample's quantities into ``out``,
-    the prescribed torques into ``W[TAUP]``), from Pinocchio's ``M = crba(qs)`` and
-    ``nle = rnea(qs, vs, 0)``. Returns a status code."""
+def _rates(t, qs, M, nle, W, out, fp, ip, tab, gz, gmu):
+    """:func:`rates` with the arm reference at ``t`` already in ``W`` (:func:`_reference_at`)."""
     vs = W[VS]
     status = _forces(t, qs, vs, W, out, fp, ip, tab, gz, gmu)
     if status != OK:
         return status
-    a = W[ACC]
-    a[:] = 0.0
-    _prescribed(t, qs, vs, ip, fp, tab, a)
+    W[ACC, :] = 0.0
+    _prescribed(qs, vs, W, ip, fp)
     return _solve(M, nle, W, ip, out)
+
+
+@numba.njit(cache=True)
+def rates(t, qs, M, nle, W, out, fp, ip, tab, gz, gmu):
+    """Accelerations at (t, qs, W[VS]) into ``W[ACC]`` (and the sample's quantities into ``out``,
+    the prescribed torques into ``W[TAUP]``), from Pinocchio's ``M = crba(qs)`` and
+    ``nle = rnea(qs, vs, 0)``. Returns a status code."""
+    _reference_at(t, W, ip, tab)
+    return _rates(t, qs, M, nle, W, out, fp, ip, tab, gz, gmu)
 
 
 @numba.njit(cache=True)
@@ -308,7 +323,8 @@ def stage(s, t0, h, q0, qs, M, nle, J, W, out, fp, ip, tab, gz, gmu):
     then stage ``s + 1``'s increment and velocity or, after stage 4, the step's increment in
     ``W[XI]`` and new velocity in ``W[VS]`` (arms imposed at ``t0 + h``). Returns a status code."""
     t_mid, t_end = t0 + 0.5 * h, t0 + h
-    status = rates(t_mid if s < 4 else t_end, qs, M, nle, W, out, fp, ip, tab, gz, gmu)
+    # the arm reference at this stage's time is in W: the previous stage's _prepare put it there
+    status = _rates(t_mid if s < 4 else t_end, qs, M, nle, W, out, fp, ip, tab, gz, gmu)
     if status != OK:
         return status
     nv = ip[IP_NV]
