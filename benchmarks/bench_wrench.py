@@ -153,18 +153,18 @@ def bench(name, model, geoms, *, n_states=200, repeat=7, seed=0, detail=False):
         "rnea + forwardKinematics + f to world": rnea_and_world_wrenches,
     }
     if detail:
+        def motions(q, v, a):
+            return [arm_motion_from_pinocchio(x.idx_q, x.idx_v, q, v, a) for x in arms]
+
         def kinematics_only(q, v, a):
             base = base_motion_from_pinocchio(q, v, a)
-            return [arm_kinematics(x.geometry, base, arm_motion_from_pinocchio(x.idx_q, x.idx_v, q, v, a)) for x in arms]
+            return [arm_kinematics(x.geometry, base, mo) for x, mo in zip(arms, motions(q, v, a))]
 
         def conversions_only(q, v, a):
-            base = base_motion_from_pinocchio(q, v, a)
-            return base, [arm_motion_from_pinocchio(x.idx_q, x.idx_v, q, v, a) for x in arms]
+            return base_motion_from_pinocchio(q, v, a), motions(q, v, a)
 
         def with_jacobians(q, v, a):
-            base = base_motion_from_pinocchio(q, v, a)
-            kins = [arm_kinematics(x.geometry, base, arm_motion_from_pinocchio(x.idx_q, x.idx_v, q, v, a)) for x in arms]
-            return [k.J_L for k in kins]
+            return [k.J_L for k in kinematics_only(q, v, a)]
 
         fns.update({
             "reference: kinematics (7a)-(17) only": kinematics_only,

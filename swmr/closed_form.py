@@ -505,7 +505,7 @@ class JointWrenches:
             then ``[W_1, 0]`` per arm; the attributes above are views of it.
     """
 
-    __slots__ = ("table", "_J")
+    __slots__ = ("_J", "table")
 
     def __init__(self, table: np.ndarray, n_joints: int) -> None:
         self.table = table
@@ -636,7 +636,9 @@ class WrenchEvaluator:
             raise ParameterError("motions", len(motions), f"must have one entry per arm ({len(self.geometries)})")
         for geom, mo in zip(self.geometries, motions):
             if mo.q.shape != (geom.n_joints,):
-                raise ParameterError(f"{geom.name}.q", mo.q.shape, f"must have shape ({geom.n_joints},) for arm {geom.name!r}")
+                raise ParameterError(
+                    f"{geom.name}.q", mo.q.shape, f"must have shape ({geom.n_joints},) for arm {geom.name!r}"
+                )
         qj, qdj, qddj = (np.concatenate([getattr(mo, k) for mo in motions]) for k in ("q", "qdot", "qddot"))
         ee = np.array([np.concatenate([mo.ee_force, mo.ee_moment]) for mo in motions])
         out = self._kernels.wrenches_from_motion(
@@ -649,9 +651,11 @@ class WrenchEvaluator:
         return JointWrenches(out, self._n_joints)
 
     def _refuse_shapes(self, q, v, a, ee) -> None:
-        for name, x, shape in (("q", q, self._q_shape), ("v", v, self._v_shape), ("a", a, self._v_shape), ("ee", ee, self._ee_shape)):
-            if x.shape != shape:
-                raise ParameterError(name, x.shape, f"must have shape {shape}" + (" ([f_ee, n_ee] per arm)" if name == "ee" else ""))
+        expected = {"q": self._q_shape, "v": self._v_shape, "a": self._v_shape, "ee": self._ee_shape}
+        for name, x in (("q", q), ("v", v), ("a", a), ("ee", ee)):
+            if x.shape != expected[name]:
+                what = " ([f_ee, n_ee] per arm)" if name == "ee" else ""
+                raise ParameterError(name, x.shape, f"must have shape {expected[name]}{what}")
 
     def _refuse_non_finite(self, q, v, a, ee) -> None:
         from swmr.verify.wrench import entry_joint_name

@@ -25,8 +25,8 @@ from tests.robots import prismatic_arm_params, three_arms_params, ur5_panda_mode
 
 # The kernel evaluates the reference's formulas in double precision, associating the sums
 # differently (and acting with R (I (R^T w)) instead of forming R I R^T): measured differences
-# are below 1e-15 of the arm's wrench scale; 1e-12 is a few hundred eps of margin for longer
-# arms, while any wrong term, sign or frame is of order 1.
+# are at most 2e-15 of the arm's wrench scale (benchmarks/bench_wrench.py); 1e-12 leaves a
+# few hundred eps of margin for longer arms, while any wrong term, sign or frame is of order 1.
 SAME = 1e-12
 # Against RNEA (an independent algorithm): the bound, as in tests/test_closed_form.py.
 RNEA_RTOL = 1e-9
@@ -83,7 +83,8 @@ def test_equals_the_reference_at_random_states(subject):
         q, v, a, ee = random_state(model, arms, rng, wrench_scale=weight)
         motions = [arm_motion_from_pinocchio(x.idx_q, x.idx_v, q, v, a, ee_force=f, ee_moment=n)
                    for x, (f, n) in zip(arms, ee)]  # fmt: skip
-        reference = interaction_wrenches([x.geometry for x in arms], base_motion_from_pinocchio(q, v, a), motions, gravity=g)
+        base = base_motion_from_pinocchio(q, v, a)
+        reference = interaction_wrenches([x.geometry for x in arms], base, motions, gravity=g)
         fast = evaluator(q, v, a, np.array([np.concatenate(w) for w in ee]))
         _assert_same(fast, evaluator, reference, motions)
 
@@ -98,10 +99,12 @@ def test_equals_rnea_at_random_states(subject):
     for _ in range(100):
         q, v, a, ee = random_state(model, arms, rng, wrench_scale=weight)
         fast = evaluator(q, v, a, np.array([np.concatenate(w) for w in ee]))
-        for x, (f_pin, n_pin, tau_pin), (f_ee, n_ee) in zip(arms, pinocchio_joint_wrenches(model, data, q, v, a, arms, ee), ee):
+        rnea = pinocchio_joint_wrenches(model, data, q, v, a, arms, ee)
+        for x, (f_pin, n_pin, tau_pin), (f_ee, n_ee) in zip(arms, rnea, ee):
             rows = evaluator.rows[x.geometry.name]
             F = max(np.abs(f_pin).max(), np.abs(f_ee).max())
-            L = np.abs(x.geometry.l_body).sum() + np.abs(x.geometry.r_body).sum() + 1.0  # + 1 m for the prismatic slides
+            # lever lengths bound (swmr.verify.wrench's L), + 1 m for prismatic slides (|q| <= 1 m)
+            L = np.abs(x.geometry.l_body).sum() + np.abs(x.geometry.r_body).sum() + 1.0
             N = max(np.abs(n_pin).max(), np.abs(n_ee).max(), L * F)
             np.testing.assert_allclose(fast.f[rows], f_pin, rtol=0, atol=RNEA_RTOL * F)
             np.testing.assert_allclose(fast.n[rows], n_pin, rtol=0, atol=RNEA_RTOL * N)
@@ -117,7 +120,8 @@ def test_from_motions_equals_the_reference(params):
     rng = np.random.default_rng(3)
     g = np.array(robot.model.gravity.linear)
     for _ in range(50):
-        base = BaseMotion(rng.normal(size=3), pin.exp3(rng.normal(size=3)), 3 * rng.normal(size=6), 10 * rng.normal(size=6))
+        base = BaseMotion(rng.normal(size=3), pin.exp3(rng.normal(size=3)),
+                          3 * rng.normal(size=6), 10 * rng.normal(size=6))  # fmt: skip
         motions = [ArmMotion(rng.uniform(-3, 3, gm.n_joints), 3 * rng.normal(size=gm.n_joints),
                              10 * rng.normal(size=gm.n_joints), 1e3 * rng.normal(size=3), 1e3 * rng.normal(size=3))
                    for gm in evaluator.geometries]  # fmt: skip

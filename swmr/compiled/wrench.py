@@ -26,7 +26,7 @@ Symbols as in :mod:`swmr.closed_form`: per joint j of an arm (1-based in the com
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numba
 import numpy as np
@@ -118,6 +118,13 @@ def _cross_into(out, a0, a1, a2, b0, b1, b2):
 
 
 @numba.njit(cache=True, inline="always")
+def _rotate_into(out, Fk, row, col):
+    """``out = F_k u`` with ``u = row[col:col + 3]``: a vector of body k's frame in the world frame."""
+    for a in range(3):
+        out[a] = Fk[a, 0] * row[col] + Fk[a, 1] * row[col + 1] + Fk[a, 2] * row[col + 2]
+
+
+@numba.njit(cache=True, inline="always")
 def _inertia_times(Fe, row, x, bw, tmp, out):
     """``out = F_e (I_body (F_e^T x))``: link e's world inertia about its CM times ``x`` (3,)."""
     for b in range(3):
@@ -153,14 +160,12 @@ def _arm(R, lin_acc, w0, wd0, q, qd, qdd, ee, geo, s, P, out):
     z = np.empty((P, 3))
     lw = np.zeros((P + 1, 3))  # body k = 0 (base, l_0 = 0), 1..P
     rw = np.empty((P + 1, 3))
-    for a in range(3):
-        rw[0, a] = F[0, a, 0] * geo[s, R0_BODY] + F[0, a, 1] * geo[s, R0_BODY + 1] + F[0, a, 2] * geo[s, R0_BODY + 2]
+    _rotate_into(rw[0], F[0], geo[s], R0_BODY)
     for j in range(P):
         row = geo[s + j]
-        for a in range(3):
-            z[j, a] = F[j, a, 0] * row[Z_PARENT] + F[j, a, 1] * row[Z_PARENT + 1] + F[j, a, 2] * row[Z_PARENT + 2]
-            lw[j + 1, a] = F[j + 1, a, 0] * row[L_BODY] + F[j + 1, a, 1] * row[L_BODY + 1] + F[j + 1, a, 2] * row[L_BODY + 2]
-            rw[j + 1, a] = F[j + 1, a, 0] * row[R_BODY] + F[j + 1, a, 1] * row[R_BODY + 1] + F[j + 1, a, 2] * row[R_BODY + 2]
+        _rotate_into(z[j], F[j], row, Z_PARENT)
+        _rotate_into(lw[j + 1], F[j + 1], row, L_BODY)
+        _rotate_into(rw[j + 1], F[j + 1], row, R_BODY)
 
     # (8), (17): w_j = w_{j-1} + Delta_j qd_j z_j; wd_j = wd_{j-1} + Delta_j (qdd_j z_j + qd_j zdot_j)
     w = np.empty((P + 1, 3))
