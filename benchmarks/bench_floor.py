@@ -16,7 +16,8 @@ other processes deschedule this one, which wall time counts and CPU time does no
 three ``simulate`` calls with the same setup, one step, the whole run recording only its
 ends (``output_dt = duration``) and recording every step (``output_dt = dt``);
 us/step = (whole - one step) / (n - 1) and the cost of one recorded sample =
-(every step - whole) / (n - 1), the data-contract table built at the end included. The
+(every step - whole) / (n - 1), the data-contract table built at the end included, each
+run's CPU time the best of the rounds. The
 run's own ``result.info["us_per_step"]`` (wall time) is printed beside.
 
 Each round, per engine: the floor, the three runs, the floor again. The table shows the best
@@ -123,21 +124,18 @@ def cpu_per_step(call, scenario) -> tuple[float, dict]:
     return 1e6 * ((t2 - t1) - (t1 - t0)) / (n - 1), info
 
 
-def cpu_step_and_sample(scenario, robot, engine, initial_state=None):
-    """CPU microseconds per step and per recorded sample of ``simulate`` on ``engine``, and the info
-    of the step-only run.
-
-    Three calls with the same setup: one step (2 samples), the whole run recording only its ends
-    (2 samples) and recording every step (n + 1): the setup cancels in the differences, so
-    us/step = (whole - one) / (n - 1) and us/sample = (every - whole) / (n - 1) (the table built
-    at the end included).
-    """
-    h, n = scenario.dt, round(scenario.duration / scenario.dt)
+def cpu_three_runs(scenario, robot, engine, initial_state=None):
+    """CPU seconds of three ``simulate`` calls on ``engine`` with the same setup: one step
+    (2 samples), the whole run recording only its ends (2 samples) and recording every step
+    (n + 1); and the infos of the last two. The setup cancels in the differences:
+    us/step = (whole - one) / (n - 1), us/sample = (every - whole) / (n - 1) (the table built at
+    the end included)."""
+    h = scenario.dt
     kw = {"robot": robot, "engine": engine, "initial_state": initial_state}
     one, _ = cpu_run(scenario.replace(duration=h, output_dt=h), **kw)
     whole, info = cpu_run(scenario.replace(output_dt=scenario.duration), **kw)
     every, info_every = cpu_run(scenario.replace(output_dt=h), **kw)
-    return 1e6 * (whole - one) / (n - 1), 1e6 * (every - whole) / (n - 1), info, info_every
+    return one, whole, every, info, info_every
 
 
 def main(argv=None) -> dict:
@@ -164,23 +162,25 @@ def main(argv=None) -> dict:
     # the states the steps start from, for the floor: a run recording every step
     res = simulate(scenario.replace(output_dt=h), robot=robot, engine="python")
     states = list(zip(res.q[:-1], res.v[:-1], res.a[:-1]))
-    samples = {e: {"step": [], "sample": [], "wall_step": [], "wall_every": [], "floor": [], "ratio": []}
+    n_steps = round(T / h)
+    samples = {e: {"one": [], "whole": [], "every": [], "wall_step": [], "wall_every": [], "floor": [], "ratio": []}
                for e in ENGINES}
     engine_ran = {}
     floor_rounds = []
     for _ in range(args.rounds):
         for engine in ENGINES:
             before = time_floor(model, data, fext, states, h)  # the floor brackets the runs
-            step, sample, info, info_every = cpu_step_and_sample(scenario, robot, engine)
+            one, whole, every, info, info_every = cpu_three_runs(scenario, robot, engine)
             after = time_floor(model, data, fext, states, h)
             floor_rounds += [before, after]
             kind = info["engine"]  # the calls of the engine that ran
             fl = 0.5 * (before["floor per step: " + kind] + after["floor per step: " + kind])
             s = samples[engine]
-            s["step"].append(step)
-            s["sample"].append(sample)
+            s["one"].append(one)
+            s["whole"].append(whole)
+            s["every"].append(every)
             s["floor"].append(fl)
-            s["ratio"].append(step / fl)
+            s["ratio"].append(1e6 * (whole - one) / (n_steps - 1) / fl)
             s["wall_step"].append(info["us_per_step"])
             s["wall_every"].append(info_every["us_per_step"])
             engine_ran[engine] = (kind, info.get("engine_note", ""))
@@ -202,11 +202,13 @@ def main(argv=None) -> dict:
     table = {}
     for engine in ENGINES:
         s = samples[engine]
+        step = 1e6 * (best(s["whole"]) - best(s["one"])) / (n_steps - 1)  # of the bests: the difference of noisy totals
         row = {
             "engine_ran": engine_ran[engine][0], "engine_note": engine_ran[engine][1],
-            "us_per_step": best(s["step"]), "floor_us_per_step": best(s["floor"]),
-            "step_over_floor": best(s["step"]) / best(s["floor"]), "step_over_floor_median_of_rounds": med(s["ratio"]),
-            "us_per_sample": best(s["sample"]), "wall_us_per_step": med(s["wall_step"]),
+            "us_per_step": step, "floor_us_per_step": best(s["floor"]),
+            "step_over_floor": step / best(s["floor"]), "step_over_floor_median_of_rounds": med(s["ratio"]),
+            "us_per_sample": 1e6 * (best(s["every"]) - best(s["whole"])) / (n_steps - 1),
+            "wall_us_per_step": med(s["wall_step"]),
             "wall_us_per_step_recording_every_step": med(s["wall_every"]), "rounds": dict(s),
         }
         table[engine] = row
@@ -218,7 +220,7 @@ def main(argv=None) -> dict:
         if engine_ran[engine][1]:
             print(f"note ({engine}): {engine_ran[engine][1]}")
     print("\nus/step, us/sample: CPU time of the step alone and of one recorded sample (the difference of"
-          "\nruns recording 2 and every sample, the table built at the end included), best of the rounds;"
+          "\nruns recording 2 and every sample, the table built at the end included), of the best runs;"
           "\nstep/floor: of the bests; (median): the median over rounds of each round's step against the floor"
           "\ntimed just before and after it; wall us/step: result.info['us_per_step'] (median) of the run"
           "\nrecording its ends, and of the one recording every step. Target (issue 13): step/floor <= 3.")
