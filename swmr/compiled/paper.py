@@ -217,9 +217,9 @@ def _prescribed(q, v, W, ip, fp):
 
 
 @numba.njit(cache=True)
-def _solve(M, nle, W, ip, out):
+def _solve(M, nle, W, ip, out, torques):
     """Free accelerations ``M_ff a_f = tau_f - nle_f - M_fp a_p`` (``a_p`` already in
-    ``W[ACC]``) by Cholesky, and the prescribed joints' torques into ``W[TAUP]``."""
+    ``W[ACC]``) by Cholesky and, if ``torques``, the prescribed joints' torques into ``W[TAUP]``."""
     n_f, n_p = ip[IP_NFREE], ip[IP_NP]
     free = ip[ip[IP_OFF_FREE]:ip[IP_OFF_FREE] + n_f]
     pres = ip[ip[IP_OFF_PV]:ip[IP_OFF_PV] + n_p]
@@ -257,6 +257,8 @@ def _solve(M, nle, W, ip, out):
         rhs[i] = x / L[i, i]
     for r in range(n_f):
         a[free[r]] = rhs[r]
+    if not torques:
+        return OK
     taup = W[TAUP]
     for c in range(n_p):
         i = pres[c]
@@ -295,7 +297,7 @@ def begin(t, h, q0, v0, a1, W, ip, tab):
 
 
 @numba.njit(cache=True)
-def _rates(t, qs, M, nle, W, out, fp, ip, tab, gz, gmu):
+def _rates(t, qs, M, nle, W, out, fp, ip, tab, gz, gmu, torques):
     """:func:`rates` with the arm reference at ``t`` already in ``W`` (:func:`_reference_at`)."""
     vs = W[VS]
     status = _forces(t, qs, vs, W, out, fp, ip, tab, gz, gmu)
@@ -303,7 +305,7 @@ def _rates(t, qs, M, nle, W, out, fp, ip, tab, gz, gmu):
         return status
     W[ACC, :] = 0.0
     _prescribed(qs, vs, W, ip, fp)
-    return _solve(M, nle, W, ip, out)
+    return _solve(M, nle, W, ip, out, torques)
 
 
 @numba.njit(cache=True)
@@ -312,7 +314,7 @@ def rates(t, qs, M, nle, W, out, fp, ip, tab, gz, gmu):
     the prescribed torques into ``W[TAUP]``), from Pinocchio's ``M = crba(qs)`` and
     ``nle = rnea(qs, vs, 0)``. Returns a status code."""
     _reference_at(t, W, ip, tab)
-    return _rates(t, qs, M, nle, W, out, fp, ip, tab, gz, gmu)
+    return _rates(t, qs, M, nle, W, out, fp, ip, tab, gz, gmu, True)
 
 
 @numba.njit(cache=True)
@@ -324,7 +326,7 @@ def stage(s, t0, h, q0, qs, M, nle, J, W, out, fp, ip, tab, gz, gmu):
     ``W[XI]`` and new velocity in ``W[VS]`` (arms imposed at ``t0 + h``). Returns a status code."""
     t_mid, t_end = t0 + 0.5 * h, t0 + h
     # the arm reference at this stage's time is in W: the previous stage's _prepare put it there
-    status = _rates(t_mid if s < 4 else t_end, qs, M, nle, W, out, fp, ip, tab, gz, gmu)
+    status = _rates(t_mid if s < 4 else t_end, qs, M, nle, W, out, fp, ip, tab, gz, gmu, False)
     if status != OK:
         return status
     nv = ip[IP_NV]
