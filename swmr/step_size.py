@@ -285,3 +285,81 @@ class ErrorEstimator:
 def error_estimator(integ, h: float, n_steps: int) -> ErrorEstimator | None:
     """The :class:`ErrorEstimator` of a run (None if :data:`ERROR_ESTIMATE_EVERY` is 0)."""
     return ErrorEstimator(integ, h, n_steps) if ERROR_ESTIMATE_EVERY else None
+
+
+# --- an error-controlled choice of the fixed step ---------------------------------------------------
+
+
+def step_candidates(scenario, dt_max: float | None = None, count: int = 64) -> list[float]:
+    """Steps [s] a run of ``scenario`` can take, largest first: the first ``count`` of ``output_dt / n``
+    (n = 1, 2, ...) that also divide its duration, from the largest admitted one (``dt_max``, default
+    :func:`max_stable_step`) on, none below :data:`swmr.limits.MIN_DT` or beyond
+    :data:`swmr.limits.MAX_STEPS` (64 candidates from 5 ms reach 78 us: RK4's local error 1e-9 x)."""
+    from swmr import limits
+
+    dt_max = max_stable_step(scenario.robot) if dt_max is None else dt_max
+    out, n = [], max(1, math.ceil(scenario.output_dt / dt_max - 1e-9))
+    while True:
+        dt = scenario.output_dt / n
+        if dt < limits.MIN_DT or scenario.duration / dt > limits.MAX_STEPS or len(out) >= count:
+            return out
+        steps = scenario.duration / dt
+        if dt <= dt_max * (1.0 + 1e-12) and abs(steps - round(steps)) <= 1e-9 * max(steps, 1.0):
+            out.append(dt)
+        n += 1
+
+
+def length_scale(params: RobotParams) -> float:
+    """The robot's size [m] that ``rtol`` is relative to for positions: the base's longest side."""
+    return float(max(params.base.size))
+
+
+def choose_step(scenario, rtol: float, *, robot=None, engine: str | None = None, max_runs: int = 5) -> dict:
+    """The largest fixed step whose run meets ``rtol``, by pilot runs with the error estimate.
+
+    The tolerance: the largest local error of a step (``local_position_m`` / ``local_attitude_rad``
+    of :meth:`ErrorEstimator.report`, the practical estimate of a damped run's error) at most
+    ``rtol`` x :func:`length_scale` [m] for the base position and ``rtol`` [rad] for its attitude.
+    Each pilot is the whole scenario at a candidate step (:func:`step_candidates`), with two output
+    samples only; the first takes the largest admitted step, the next the candidate predicted by
+    RK4's local error ~ dt^5 (with a 0.95 margin), until one meets the tolerance.
+
+    The estimate sees RK4's smooth truncation error only. On the paper run that is the error down to
+    5 ms; below it the base's x carries an error of ~3e-9 m from the ramp on (t > 1.4 s) that hardly
+    shrinks with dt (4.5e-9, 3.1e-9 m at 2.5, 1.25 ms against 0.31 ms, course keeper on or off) and
+    that the sampled steps do not see: a tolerance below ~1e-9 m is then met by the estimate only.
+
+    Args:
+        scenario: The :class:`swmr.maneuver.Scenario` (its ``dt`` is ignored).
+        rtol: The relative tolerance [-], > 0.
+        robot: A pre-built robot of ``scenario.robot``.
+        engine: As for :func:`swmr.simulate.simulate`.
+        max_runs: Pilot runs at most.
+
+    Returns:
+        ``{"dt": [s], "rtol", "tolerance_m", "tolerance_rad", "met": bool, "pilots": [{"dt",
+        "local_position_m", "local_attitude_rad", "wall_time"}, ...]}``; ``met`` False if no pilot
+        within ``max_runs`` (or the smallest candidate) met it: ``dt`` is then the last tried.
+    """
+    from swmr.simulate import simulate
+
+    rtol = float(rtol)
+    if not (math.isfinite(rtol) and rtol > 0.0):
+        raise ParameterError("rtol", rtol, "must be finite and > 0 [-]")
+    cands = step_candidates(scenario)
+    if not cands:
+        raise ParameterError("output_dt", scenario.output_dt, "admits no step (see swmr.step_size.step_candidates)")
+    tol_m, tol_rad = rtol * length_scale(scenario.robot), rtol
+    pilots, i = [], 0
+    while True:
+        dt = cands[i]
+        res = simulate(scenario.replace(dt=dt, output_dt=scenario.duration), robot=robot, engine=engine)
+        est = res.info["error_estimate"]
+        ratio = max(est["local_position_m"] / tol_m, est["local_attitude_rad"] / tol_rad)
+        pilots.append({"dt": dt, "local_position_m": est["local_position_m"],
+                       "local_attitude_rad": est["local_attitude_rad"], "wall_time": res.info["wall_time"]})
+        if ratio <= 1.0 or i == len(cands) - 1 or len(pilots) >= max_runs:
+            return {"dt": dt, "rtol": rtol, "tolerance_m": tol_m, "tolerance_rad": tol_rad, "met": ratio <= 1.0,
+                    "pilots": pilots}
+        target = 0.95 * dt * ratio ** (-0.2)
+        i = next((j for j in range(i + 1, len(cands)) if cands[j] <= target), len(cands) - 1)

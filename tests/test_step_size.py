@@ -11,7 +11,7 @@ import pytest
 
 import swmr
 import swmr.simulate as simulate_module
-import swmr.step_size as step_size
+from swmr import step_size
 from swmr.dynamics import RobotDynamics
 from swmr.equilibrium import static_equilibrium
 from swmr.errors import ParameterError, StepTooLarge
@@ -219,3 +219,51 @@ def test_the_run_reports_its_error_unchanged_results_and_a_bound_that_holds(pape
     assert 1e-10 < dp <= est["position_m"] and 1e-10 < dtheta <= est["attitude_rad"]
     assert est["local_position_m"] / 4 < dp < 4 * est["local_position_m"]
     assert est["local_attitude_rad"] / 4 < dtheta < 4 * est["local_attitude_rad"]
+
+
+def test_step_candidates_divide_the_output_step_and_are_admitted():
+    sc = Scenario.paper()
+    cands = step_size.step_candidates(sc)
+    np.testing.assert_allclose(cands[:4], [5e-3, 1e-2 / 3, 2.5e-3, 2e-3], rtol=1e-15)  # 10 ms: above 8.97 ms
+    bound = max_stable_step(PAPER)
+    assert len(cands) == 64 and all(c <= bound for c in cands) and cands == sorted(cands, reverse=True)
+    assert all(abs(sc.output_dt / c - round(sc.output_dt / c)) < 1e-9 for c in cands)
+
+
+def test_choose_step_takes_the_largest_candidate_that_meets_rtol(paper_robot):
+    """rtol 1e-10 on the paper's first 4 s: 5 ms misses (3.2e-9 m > 6e-10 m: 1e-10 x the base's 6 m),
+    the dt^5 prediction jumps to 2.5 ms, which meets it; 3.33 ms, the candidate between, does not
+    (so 2.5 ms is the largest that meets the estimate). Not checked: the chosen run's actual error,
+    which below 5 ms is dominated by an error the estimate does not see (see choose_step)."""
+    sc = Scenario.paper().replace(duration=4.0)
+    choice = step_size.choose_step(sc, 1e-10, robot=paper_robot, engine="python")
+    assert choice["met"] and choice["dt"] == pytest.approx(2.5e-3, rel=1e-15)
+    assert [p["dt"] for p in choice["pilots"]] == pytest.approx([5e-3, 2.5e-3], rel=1e-15)
+    assert choice["tolerance_m"] == pytest.approx(6e-10, rel=1e-15)
+    between = simulate(sc, dt=1e-2 / 3, robot=paper_robot, engine="python").info["error_estimate"]
+    assert max(between["local_position_m"] / choice["tolerance_m"], between["local_attitude_rad"] / 1e-10) > 1.0
+
+
+def test_choose_step_refuses_a_bad_rtol():
+    for bad in (0.0, -1e-6, math.nan, math.inf):
+        with pytest.raises(ParameterError, match="rtol"):
+            step_size.choose_step(Scenario.paper(), bad)
+
+
+def test_the_cli_chooses_the_step_for_rtol(tmp_path):
+    """``swmr simulate --rtol``: one pilot meets a loose 1e-3 at the largest admitted step (5 ms, as
+    10 ms output samples allow); the choice goes to summary.json; --dt with --rtol is refused."""
+    import json
+
+    from click.testing import CliRunner
+
+    from swmr.cli import main
+
+    out = tmp_path / "r"
+    res = CliRunner().invoke(main, ["simulate", "--duration", "0.5", "--rtol", "1e-3", "--no-plot", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["dt"] == summary["step_choice"]["dt"] == 5e-3 and summary["step_choice"]["met"]
+    assert "estimated error" in res.output
+    res = CliRunner().invoke(main, ["simulate", "--dt", "1e-3", "--rtol", "1e-3", "--out", str(tmp_path / "x")])
+    assert res.exit_code != 0 and "not both" in res.output

@@ -24,6 +24,15 @@ from pathlib import Path
 import click
 
 
+def _error_line(est: dict | None) -> list[str]:
+    """The estimated integration error (:mod:`swmr.step_size`), as one line; none without it."""
+    if not est or est.get("local_position_m") is None:  # JSON null: no step observed
+        return []
+    return [(f"estimated error (step doubling every {est['every']} steps): {est['local_position_m']:.2g} m, "
+             f"{est['local_attitude_rad']:.2g} rad per step at most; bound {est['position_m']:.2g} m, "
+             f"{est['attitude_rad']:.2g} rad")]
+
+
 def summary_text(summary: dict, arm_names, out_dir: Path) -> str:
     """The one-screen summary of a run: facts, channel table, plausibility warnings, folder."""
     ch = summary["channels"]
@@ -32,6 +41,7 @@ def summary_text(summary: dict, arm_names, out_dir: Path) -> str:
         f"{1e3 * summary['dt']:.3g} ms",
         f"wall time {summary['wall_time']:.2f} s, {summary['us_per_step']:.0f} us/step, "
         f"real-time factor {summary['real_time_factor']:.1f}",
+        *_error_line(summary.get("error_estimate")),
         "",
         f"{'channel':<22}{'min':>12}{'max':>12}{'rms':>12}",
     ]
@@ -140,12 +150,14 @@ def _figures(table, scenario, folder: Path, info: dict | None = None) -> list[Pa
 @click.argument("scenario_file", required=False, type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--duration", type=float, help="Simulated time [s] (default: the scenario's).")
 @click.option("--dt", type=float, help="Integration step [s] (default: the scenario's).")
+@click.option("--rtol", type=float, help="Choose the step for this relative error instead of --dt: the base's "
+              "estimated error <= rtol x its longest side [m] and rtol [rad] (pilot runs, swmr.step_size.choose_step).")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               help="Output folder (default: results/<scenario>/); replaced as a whole.")
 @click.option("--format", "fmt", type=click.Choice(["csv", "parquet"]), default="csv", show_default=True)
 @click.option("--no-plot", is_flag=True, help="Do not write the PNG figures.")
 @click.option("--view", is_flag=True, help="Play the result in the meshcat viewer at the end.")
-def simulate_cmd(scenario_file, duration, dt, out_dir, fmt, no_plot, view):
+def simulate_cmd(scenario_file, duration, dt, rtol, out_dir, fmt, no_plot, view):
     """Simulate SCENARIO_FILE (a TOML file; default: the paper's benchmark)."""
     from swmr.errors import PhysicallyInvalid, ResultFileError, SimulationDiverged, SimulationInterrupted, SwmrError
     from swmr.maneuver import Scenario
@@ -158,6 +170,22 @@ def simulate_cmd(scenario_file, duration, dt, out_dir, fmt, no_plot, view):
         scenario = load_scenario(scenario_file) if scenario_file else Scenario.paper()
     except SwmrError as err:
         raise click.ClickException(str(err)) from None
+    choice = None
+    if rtol is not None:
+        from swmr.step_size import choose_step
+
+        if dt is not None:
+            raise click.ClickException("--rtol chooses the step: give --dt or --rtol, not both")
+        try:
+            choice = choose_step(scenario.replace(duration=duration) if duration is not None else scenario, rtol)
+        except SwmrError as err:
+            raise click.ClickException(str(err)) from None
+        dt = choice["dt"]
+        tried = ", ".join(f"{1e3 * p['dt']:.4g} ms: {p['local_position_m']:.2g} m / {p['local_attitude_rad']:.2g} rad"
+                          for p in choice["pilots"])
+        click.echo(f"--rtol {rtol:g}: dt = {1e3 * dt:.4g} ms (tolerance {choice['tolerance_m']:.2g} m / "
+                   f"{choice['tolerance_rad']:.2g} rad; pilots {tried})"
+                   + ("" if choice["met"] else "; not met by the smallest step tried"), err=True)
     out_dir = out_dir or Path("results") / scenario.name
     if fmt == "parquet":
         try:
@@ -187,6 +215,8 @@ def simulate_cmd(scenario_file, duration, dt, out_dir, fmt, no_plot, view):
         except BaseException:
             writer.abort()
             raise
+        if info is not None and choice is not None:
+            info = {**info, "step_choice": choice}
         if info is None or not writer.samples:
             writer.abort()
             raise click.ClickException(f"{ended}; no samples to save")
