@@ -12,7 +12,9 @@ script times each part at states of the paper manoeuvre, with
   ``Data`` per call) and ``PlausibilityMonitor(dyn, compiled=False)`` (every check in Python;
   the pre-kernel code, except that lift-off now returns at once while every wheel is down);
 - after: ``stability_row`` (two Pinocchio calls on a kept ``Data``, one numba kernel) and the
-  monitor's compiled scan, as ``simulate`` runs them.
+  monitor's compiled scan, as ``simulate`` runs them; and, as a proposal for the recorder,
+  ``stability_values`` (the same numbers as the recorder's array, the edge as its code: no
+  dictionary, no ``encode_text``, no finiteness checks of its own).
 
 The variants are interleaved round by round; each figure is the median over ``--repeat`` rounds
 of the mean over the samples. Unless ``--no-runs``, it also times the whole paper run both ways
@@ -88,10 +90,18 @@ def bench_parts(robot, scenario, *, n_samples, repeat):
     def record_fast(t, q, v, ev):
         rec.record(t, q, v, ev)
 
+    def stab_values(t, q, v, ev):  # the recorder's _stability as proposed: stability_values, no text
+        if ev.tires is not None:
+            contact = ev.tires.contact
+        else:
+            contact = np.column_stack((ev.wheel_centre[:, :2], ev.ground))
+        return measures.stability_values(robot, q, v, ev.a, contact, ev.tire, float(ev.drive[2]))
+
     parts = {  # name: (before, after); None where the part did not change
         "evaluate (dyn.evaluate)": (lambda t, q, v, ev: dyn.evaluate(t, q, v), None),
         "wrenches (arm_base_wrenches)": (lambda t, q, v, ev: dyn.arm_base_wrenches(q, v, ev.a), None),
         "stability (recorder's _stability)": (stab_ref, lambda t, q, v, ev: rec._stability(q, v, ev)),
+        "  proposed: stability_values": (stab_ref, stab_values),
         "monitor (observe)": (lambda *s: ref_mon.observe(*s), lambda *s: fast_mon.observe(*s)),
         "the row (_Recorder.record)": (record_ref, record_fast),
     }
@@ -133,7 +143,7 @@ def bench_parts(robot, scenario, *, n_samples, repeat):
 
 def bench_runs(robot, scenario):
     """The whole paper run with the references (before) and as it is (after), once each."""
-    n_samples = int(round(scenario.duration / scenario.output_dt)) + 1
+    n_samples = round(scenario.duration / scenario.output_dt) + 1
     sim.simulate(scenario.replace(duration=0.1), robot=robot)  # warm: the kernels are loaded
     old_monitor = sim.PlausibilityMonitor
     swap = _reference_stability()
@@ -165,8 +175,8 @@ def main() -> None:
     scenario = swmr.Scenario.paper()
     robot = swmr.build_robot(scenario.robot)
     t0 = time.perf_counter()
-    measures.stability_row(robot, *(lambda q: (q, np.zeros(robot.model.nv), np.zeros(robot.model.nv)))(
-        pin.neutral(robot.model)), np.zeros((4, 3)), np.zeros(4))  # fmt: skip
+    zero = np.zeros(robot.model.nv)
+    measures.stability_row(robot, pin.neutral(robot.model), zero, zero, np.zeros((4, 3)), np.zeros(4))
     print(f"first fast row (numba import, kernel from its cache or compiled): {time.perf_counter() - t0:.2f} s")
     bench_parts(robot, scenario, n_samples=args.samples, repeat=args.repeat)
     if not args.no_runs:

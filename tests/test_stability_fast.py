@@ -452,3 +452,50 @@ def _error_fields(err):
     if err is None:
         return None
     return str(err), err.check, err.time, repr(err.value)
+
+
+# --- the recorder's block -----------------------------------------------------------------------------
+
+
+def _recorder_block(robot, q, v, a, contact, tire, nn):
+    """The stability block as swmr.simulate's recorder makes it from the reference row: NaN
+    measures and code 0 for a state that is not finite, else the row with its edge encoded."""
+    from swmr.result_writer import encode_text
+
+    if not all(np.isfinite(x).all() for x in (q, v, a, tire)):
+        return np.array([math.nan, math.nan, math.nan, 0.0, float(np.sum(tire > 0.0))])
+    row = stability_row_reference(robot, q, v, a, contact, tire, external_moment=(0.0, 0.0, nn))
+    code = encode_text("stab_edge", [row["stab_edge"]])[0]
+    return np.array([row["stab_fa"], row["stab_mhs"], row["stab_margin"], code, row["wheels_in_contact"]])
+
+
+def test_edge_values_are_the_result_files_codes():
+    """stability_values codes the edge as the result files do (their table of stab_edge values)."""
+    from swmr.result_writer import TEXT_COLUMNS
+
+    assert measures.EDGE_VALUES == TEXT_COLUMNS["stab_edge"]
+
+
+@pytest.mark.parametrize("lifted", [0, 1, 2])
+def test_stability_values_equal_the_recorders_block(any_robot, lifted):
+    """stability_values (for the recorder: an array, the edge as its code) equals the block the
+    recorder makes from the reference row, to the bit (NaN where NaN), at 30 random states per
+    robot and wheels lifted, and at NaN states (q, a or a tire force NaN: NaN measures, the count of
+    the finite loaded wheels)."""
+    from swmr.stability.measures import stability_values
+
+    rng = np.random.default_rng(7 + lifted)
+    for k in range(30):
+        q, v, a, points, tire, nn = _random_sample(any_robot, rng, lifted=lifted)
+        if k % 10 == 9:
+            q = q.copy()
+            q[rng.integers(0, len(q))] = np.nan
+        elif k % 10 == 8:
+            a = a.copy()
+            a[0] = np.inf
+        elif k % 10 == 7:
+            tire = tire.copy()
+            tire[3] = np.nan
+        got = stability_values(any_robot, q, v, a, points, tire, nn[2])
+        want = _recorder_block(any_robot, q, v, a, points, tire, nn[2])
+        np.testing.assert_array_equal(got, want)  # NaN equal to NaN

@@ -660,8 +660,7 @@ def _row_kernel(q, v, a, points, tire, ext, dhg, com, com_i, inertia, consts):
         else:
             dx, dy, dz = -lx, -ly, -lz
         beta = theta * math.sqrt(dx * dx + dy * dy + dz * dz) * f_norm
-        if beta < fa:
-            fa = beta
+        fa = min(fa, beta)
         # the moment-height measure (moment_height, _inertia_about_axes)
         rx, ry, rz = com_i[0] - px, com_i[1] - py, com_i[2] - pz
         s = ux * rx + uy * ry + uz * rz
@@ -670,8 +669,7 @@ def _row_kernel(q, v, a, points, tire, ext, dhg, com, com_i, inertia, consts):
         Iu1 = inertia[1, 0] * ux + inertia[1, 1] * uy + inertia[1, 2] * uz
         Iu2 = inertia[2, 0] * ux + inertia[2, 1] * uy + inertia[2, 2] * uz
         alpha = M / ((ux * Iu0 + uy * Iu1 + uz * Iu2) + mass * (rx * rx + ry * ry + rz * rz))
-        if alpha < mhs:
-            mhs = alpha
+        mhs = min(mhs, alpha)
     if not (math.isfinite(fa) and math.isfinite(mhs) and math.isfinite(margin)):
         return _REFERENCE, nan, nan, nan, -1, n
     return _OK, fa, mhs, margin, edge, n
@@ -714,6 +712,7 @@ class _RowCache:
                 if i != j:
                     half[4 * i + j] = edge_half_dimension(robot, f"{first}-{second}")
         self.consts = np.concatenate(([mass], g, [mass * float(np.linalg.norm(g))], half))
+        self.ext = np.zeros(3)  # stability_values' external moment (0, 0, Nn)
         self.kernel = _compiled_kernel()
 
 
@@ -766,8 +765,57 @@ def stability_row(robot, q, v, a, contact_points, tire_forces, *, external_momen
     return stability_row_reference(robot, q, v, a, points, tire, external_moment=external_moment)
 
 
+EDGE_VALUES: tuple[str, ...] = ("",) + tuple(f"{a}-{b}" for a in EDGE_ORDER for b in EDGE_ORDER if a != b)
+"""Every value of ``stab_edge``, in the order of its codes in the result files (the table
+``swmr.result_writer.TEXT_COLUMNS["stab_edge"]``): "" (undefined), then two wheels ``"A-B"``."""
+
+_EDGE_VALUE_CODE = {name: float(k) for k, name in enumerate(EDGE_VALUES)}
+_EDGE_CODE = {code: _EDGE_VALUE_CODE[name] for code, name in _EDGE_NAME.items()}  # kernel's -> the files'
+
+
+def stability_values(robot, q, v, a, contact_points, tire_forces, heading_moment: float = 0.0) -> np.ndarray:
+    """The stability block of a recorded sample, as the recorder stores it.
+
+    ``[stab_fa, stab_mhs, stab_margin, stab_edge code, wheels_in_contact]`` (floats; the edge as
+    its index in :data:`EDGE_VALUES`, 0 for ""), the numbers of :func:`stability_row` with
+    ``external_moment = (0, 0, heading_moment)``, without the dictionary and the text. A state,
+    acceleration or tire force that is not finite (the last sample of a diverging run) gives the
+    NaN measures, code 0 and the count of the finite positive tire forces, as
+    ``swmr.simulate``'s recorder writes it.
+
+    Args:
+        robot, q, v, a, contact_points, tire_forces: As :func:`stability_row`.
+        heading_moment: The course keeper's heading moment ``Nn`` about world z [N m].
+
+    Raises:
+        ParameterError: A wrong shape, or a contact point of a loaded wheel that is not finite.
+    """
+    cache = _row_cache(robot)
+    as_c = np.ascontiguousarray
+    q, v, a = as_c(q, dtype=float), as_c(v, dtype=float), as_c(a, dtype=float)
+    points, tire = as_c(contact_points, dtype=float), as_c(tire_forces, dtype=float)
+    ext = cache.ext
+    ext[2] = heading_moment
+    if q.shape == cache.nq and v.shape == cache.nv and a.shape == cache.nv and points.shape == (4, 3) and tire.shape == (4,):
+        pin.computeCentroidalMomentumTimeVariation(cache.model, cache.data, q, v, a)
+        pin.ccrba(cache.model, cache.data_i, q, v)
+        status, fa, mhs, margin, edge, n = cache.kernel(
+            q, v, a, points, tire, ext, cache.dhg, cache.com, cache.com_i, cache.data_i.Ig.inertia, cache.consts
+        )
+        if status == _OK:
+            return np.array((fa, mhs, margin, _EDGE_CODE[edge], n), dtype=float)
+        if status == _UNDEFINED:
+            return np.array((math.nan, math.nan, math.nan, 0.0, n), dtype=float)
+        if not (np.isfinite(q).all() and np.isfinite(v).all() and np.isfinite(a).all() and np.isfinite(tire).all()):
+            return np.array((math.nan, math.nan, math.nan, 0.0, float(np.sum(tire > 0.0))))
+    row = stability_row_reference(robot, q, v, a, points, tire, external_moment=(0.0, 0.0, float(heading_moment)))
+    return np.array((row["stab_fa"], row["stab_mhs"], row["stab_margin"], _EDGE_VALUE_CODE[row["stab_edge"]],
+                     row["wheels_in_contact"]), dtype=float)  # fmt: skip
+
+
 __all__ = (
     "EDGE_ORDER",
+    "EDGE_VALUES",
     "MEASURE_COLUMNS",
     "STABILITY_COLUMNS",
     "NetWrench",
@@ -780,6 +828,7 @@ __all__ = (
     "net_wrench_whole_system",
     "stability_row",
     "stability_row_reference",
+    "stability_values",
     "support_moment_margins",
     "support_polygon",
 )
