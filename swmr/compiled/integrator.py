@@ -136,21 +136,21 @@ class CompiledIntegrator:
         raise np.linalg.LinAlgError(
             f"mass matrix not positive definite (Cholesky pivot {int(self.out[K.OUT_BAD]) + 1})")
 
-    def _rates(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
+    def _rates(self, t: float, q: np.ndarray, v: np.ndarray, torques: bool) -> None:
         model, data, W = self.model, self.data, self.W
         W[K.VS] = v
         M = pin.crba(model, data, q)
         nle = pin.rnea(model, data, q, W[K.VS], self._zero)
-        self._check(K.rates(t, q, M, nle, W, self.out, self.fp, self.ip, self.tab, self.gz, self.gmu))
+        self._check(K.rates(t, q, M, nle, W, self.out, self.fp, self.ip, self.tab, self.gz, self.gmu, torques))
 
     def rates(self, t: float, q: np.ndarray, v: np.ndarray, z=None):
         """``(dv/dt, None)`` at (t, q, v)."""
-        self._rates(t, q, v)
+        self._rates(t, q, v, False)
         return self.W[K.ACC].copy(), None
 
     def evaluate(self, t: float, q: np.ndarray, v: np.ndarray, z=None) -> Evaluation:
         """Everything at (t, q, v) for a sample (:class:`swmr.dynamics.Evaluation`)."""
-        self._rates(t, q, v)
+        self._rates(t, q, v, True)
         out, dyn = self.out, self.dyn
         n_p = int(self.ip[K.IP_NP])
         public = np.empty(n_p)

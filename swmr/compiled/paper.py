@@ -309,12 +309,12 @@ def _rates(t, qs, M, nle, W, out, fp, ip, tab, gz, gmu, torques):
 
 
 @numba.njit(cache=True)
-def rates(t, qs, M, nle, W, out, fp, ip, tab, gz, gmu):
+def rates(t, qs, M, nle, W, out, fp, ip, tab, gz, gmu, torques):
     """Accelerations at (t, qs, W[VS]) into ``W[ACC]`` (and the sample's quantities into ``out``,
-    the prescribed torques into ``W[TAUP]``), from Pinocchio's ``M = crba(qs)`` and
-    ``nle = rnea(qs, vs, 0)``. Returns a status code."""
+    if ``torques`` the prescribed joints' torques into ``W[TAUP]``), from Pinocchio's
+    ``M = crba(qs)`` and ``nle = rnea(qs, vs, 0)``. Returns a status code."""
     _reference_at(t, W, ip, tab)
-    return _rates(t, qs, M, nle, W, out, fp, ip, tab, gz, gmu, True)
+    return _rates(t, qs, M, nle, W, out, fp, ip, tab, gz, gmu, torques)
 
 
 @numba.njit(cache=True)
