@@ -125,7 +125,6 @@ def bench(name, model, geoms, *, n_states=200, repeat=7, seed=0, detail=False):
     data = model.createData()
     g = np.array(model.gravity.linear)
     evaluator = WrenchEvaluator(model, geoms)
-    from swmr.compiled import wrench as kernels
 
     no_ee = np.zeros((len(arms), 6))
 
@@ -135,7 +134,7 @@ def bench(name, model, geoms, *, n_states=200, repeat=7, seed=0, detail=False):
         return interaction_wrenches(geoms, base, motions, gravity=g)
 
     def kernel(q, v, a):
-        return kernels.wrenches_from_pinocchio(q, v, a, no_ee, evaluator._geo, evaluator._ints)
+        return evaluator._kernel(q, v, a, no_ee, evaluator._geo, evaluator._ints)
 
     def rnea(q, v, a):
         return pin.rnea(model, data, q, v, a)

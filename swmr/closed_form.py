@@ -579,7 +579,7 @@ class WrenchEvaluator:
         self.names = tuple(g.name for g in self.geometries)
         self.nq, self.nv = int(model.nq), int(model.nv)
         self._model = model
-        self._kernels = kernels
+        self._kernel, self._motion_kernel = kernels.wrenches_from_pinocchio, kernels.wrenches_from_motion
         self._geo, self._ints = kernels.pack_geometry(
             self.geometries, [x.idx_q for x in arms], [x.idx_v for x in arms], np.array(model.gravity.linear)
         )
@@ -614,13 +614,13 @@ class WrenchEvaluator:
             if q.shape != self._q_shape or v.shape != self._v_shape or a.shape != self._v_shape \
                     or ee.shape != self._ee_shape:
                 raise TypeError
-            out = self._kernels.wrenches_from_pinocchio(q, v, a, ee, self._geo, self._ints)
+            out = self._kernel(q, v, a, ee, self._geo, self._ints)
         except (AttributeError, TypeError):  # not arrays, or of another dtype or layout: convert, check
             q, v, a, ee = _real_array("q", q), _real_array("v", v), _real_array("a", a), _real_array("ee", ee)
             if q.shape != self._q_shape or v.shape != self._v_shape or a.shape != self._v_shape \
                     or ee.shape != self._ee_shape:
                 self._refuse_shapes(q, v, a, ee)
-            out = self._kernels.wrenches_from_pinocchio(q, v, a, ee, self._geo, self._ints)
+            out = self._kernel(q, v, a, ee, self._geo, self._ints)
         if out.shape[0] == 0:
             self._refuse_non_finite(q, v, a, ee)
         return self._result(out)
@@ -641,7 +641,7 @@ class WrenchEvaluator:
                 )
         qj, qdj, qddj = (np.concatenate([getattr(mo, k) for mo in motions]) for k in ("q", "qdot", "qddot"))
         ee = np.array([np.concatenate([mo.ee_force, mo.ee_moment]) for mo in motions])
-        out = self._kernels.wrenches_from_motion(
+        out = self._motion_kernel(
             np.ascontiguousarray(base.rotation), base.nudot, np.ascontiguousarray(base.nu[3:]),
             qj, qdj, qddj, ee, self._geo, self._ints,
         )  # fmt: skip

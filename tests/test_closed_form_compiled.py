@@ -202,3 +202,16 @@ def test_a_model_without_a_free_flyer_or_an_arm_joint_is_refused(paper_robot):
     other = swmr.build_robot(three_arms_params())
     with pytest.raises(UnknownNameError, match="model has no joint 'armR_q1'"):
         WrenchEvaluator(other.model, robot_arm_geometries(paper_robot))
+
+
+def test_an_evaluator_goes_to_a_worker_process_by_pickle(paper_robot):
+    """Pickled and loaded (as simulate_many's workers receive their arguments), it gives the
+    same numbers bit for bit."""
+    import pickle
+
+    evaluator = WrenchEvaluator(paper_robot)
+    model = paper_robot.model
+    q, v, a, _ = random_state(model, locate_arms(model, evaluator.geometries), np.random.default_rng(6))
+    copy = pickle.loads(pickle.dumps(evaluator))
+    np.testing.assert_array_equal(copy(q, v, a).table, evaluator(q, v, a).table)
+    assert copy.rows == evaluator.rows
