@@ -24,8 +24,10 @@ reported as refused; ``--unchecked`` runs it anyway (with the check switched off
 where RK4 itself stops being stable. The plot (matplotlib) goes to ``--plot``, default
 ``results/bench_work_precision.png`` (``results/`` is not committed).
 
-The real-time factor reported is simulated time / wall time at the largest dt whose errors
-are both <= 1e-6 m / 1e-6 rad (target, issue 13: >= 100 on one core).
+The largest step the check admits on the output grid (``lcm(dts) / k``, k the smallest
+integer that fits) is added to the steps, marked ``*`` (``--no-limit-step``: not). The
+real-time factor reported is simulated time / wall time at the largest dt whose errors are
+both <= 1e-6 m / 1e-6 rad (target, issue 13: >= 100 on one core).
 """
 
 from __future__ import annotations
@@ -98,6 +100,8 @@ def main(argv=None) -> dict:
     parser.add_argument("--ref-factor", type=int, default=4, help="reference step = min(dts) / K (default 4)")
     parser.add_argument("--unchecked", action="store_true",
                         help="run steps that swmr.simulate's step check refuses (the check switched off)")
+    parser.add_argument("--no-limit-step", action="store_true",
+                        help="do not add the largest step the step check admits (lcm(dts) / k) to the steps")
     parser.add_argument("--engines", default=",".join(ENGINES), help=f"comma separated, of {ENGINES}")
     parser.add_argument("--plot", default=os.path.join("results", "bench_work_precision.png"),
                         help="where to write the plot (default results/bench_work_precision.png; '' for none)")
@@ -145,11 +149,17 @@ def main(argv=None) -> dict:
     ref_wall = time.perf_counter() - t0
 
     rows = []
+    limit_ms = None  # the largest step on the output grid that the step check admits, if not among dts
+    if math.isfinite(dt_admitted) and not args.no_limit_step:
+        cand = out_ms / math.ceil(out_ms / Fraction(1e3 * dt_admitted).limit_denominator(10**6))
+        if cand not in dts_ms and cand > dts_ms[0]:
+            limit_ms = cand
+            dts_ms = sorted([*dts_ms, cand])
     for d in dts_ms:  # the engines interleaved at each dt
         sc = base.replace(dt=float(d) / 1e3)
         for engine in engines:
             res = run(engine, sc, robot)
-            row = {"engine": engine, "dt_ms": float(d)}
+            row = {"engine": engine, "dt_ms": float(d), "limit_step": d == limit_ms}
             if isinstance(res, str):
                 row["status"] = res
             else:
@@ -173,19 +183,22 @@ def main(argv=None) -> dict:
           f"{'RTF':>8}{'RTF cpu':>9}   ran")
     for r in rows:
         if r["status"] != "ok":
-            print(f"{r['engine']:<15}{r['dt_ms']:>8g}   {r['status']}")
+            print(f"{r['engine']:<15}{r['dt_ms']:>8.4g}   {r['status']}")
             continue
-        print(f"{r['engine']:<15}{r['dt_ms']:>8g}{r['pos_err_m']:>13.2e}{r['att_err_rad']:>15.2e}{r['wall_s']:>10.3f}"
+        print(f"{r['engine'] + (' *' if r['limit_step'] else ''):<15}{r['dt_ms']:>8.4g}{r['pos_err_m']:>13.2e}{r['att_err_rad']:>15.2e}{r['wall_s']:>10.3f}"
               f"{r['us_per_step']:>9.1f}{r['real_time_factor']:>8.1f}{r['real_time_factor_cpu']:>9.1f}   {r['ran']}")
     best = {}
     for engine in engines:
         ok = [r for r in rows if r["engine"] == engine and r["status"] == "ok"
               and r["pos_err_m"] <= TOL and r["att_err_rad"] <= TOL]
         best[engine] = max(ok, key=lambda r: r["dt_ms"]) if ok else None
+    if limit_ms is not None:
+        print(f"* dt = {float(limit_ms):.4g} ms = lcm(dts) / {round(out_ms / limit_ms)}: the largest step on the output "
+              "grid that the step check admits (added; --no-limit-step leaves it out)")
     print(f"\nreal-time factor at the largest dt with errors <= {TOL:g} m / {TOL:g} rad (target >= 100, one core):")
     for engine, r in best.items():
         print(f"  {engine:<15}" + (f"{r['real_time_factor']:.1f} (wall), {r['real_time_factor_cpu']:.1f} (CPU time) "
-                                   f"at dt = {r['dt_ms']:g} ms ({r['ran']})" if r else "none"))
+                                   f"at dt = {r['dt_ms']:.4g} ms ({r['ran']})" if r else "none"))
     if "swmr" in refs and "model C" in refs:
         pos, att = errors(refs["model C"], refs["swmr"])
         print(f"model C's reference against swmr's (the two models' difference, not a step error): "
@@ -244,7 +257,7 @@ def plot(rows, engines, path: str, duration: float) -> None:
             y = [max(r[key], 1e-16) for r in ok]
             ax.loglog(x, y, "o-", label=f"{engine} ({ok[0]['ran']})")
             for r, xi, yi in zip(ok, x, y):
-                ax.annotate(f"{r['dt_ms']:g} ms", (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=7)
+                ax.annotate(f"{r['dt_ms']:.3g} ms", (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=7)
         ax.axhline(TOL, color="grey", lw=0.8, ls="--")
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_xlabel(f"wall time of the run [s] ({duration:g} s simulated)")
