@@ -39,8 +39,8 @@ from swmr.model import Robot, build_robot
 from swmr.params import WHEEL_NAMES, RobotParams
 from swmr.result import Result, tire_columns
 from swmr.result_files import utc_now
-from swmr.result_writer import decode_text, encode_text
-from swmr.stability import stability_row
+from swmr.result_writer import decode_text
+from swmr.stability.measures import stability_values
 from swmr.step_size import error_estimator
 
 log = logging.getLogger(__name__)
@@ -264,19 +264,12 @@ class _Recorder:
         them, :mod:`swmr.dynamics`); the course keeper's heading moment Nn about world z is the one
         non-support external moment on the base.
         """
-        tire = np.asarray(ev.tire, dtype=float)
-        if not (np.isfinite(q).all() and np.isfinite(v).all() and np.isfinite(ev.a).all() and np.isfinite(tire).all()):
-            # the last sample of a diverging run: the measures are undefined, the count is what it is
-            return np.array([math.nan, math.nan, math.nan, 0.0, float(np.sum(tire > 0.0))])
         if ev.tires is not None:  # tire traction: the real contact points
             contact = ev.tires.contact
         else:
             contact = np.column_stack((ev.wheel_centre[:, :2], ev.ground))
-        row = stability_row(self.dyn.robot, q, v, ev.a, contact, tire,
-                            external_moment=(0.0, 0.0, float(ev.drive[2])))
-        code = encode_text("stab_edge", [row["stab_edge"]])[0]
-        return np.array([row["stab_fa"], row["stab_mhs"], row["stab_margin"], code, row["wheels_in_contact"]],
-                        dtype=float)
+        # a state that is not finite (the last sample of a diverging run) gives NaN measures and the count
+        return stability_values(self.dyn.robot, q, v, ev.a, contact, ev.tire, float(ev.drive[2]))
 
     def _arrays(self):
         model = self.dyn.model
