@@ -1,8 +1,10 @@
 """Microseconds per state: the closed-form wrench (all arms), numpy reference and compiled, vs RNEA.
 
-Run: ``python benchmarks/bench_wrench.py [--repeat N] [--states N] [--detail] [--no-compile-time]``.
+Run: ``python benchmarks/bench_wrench.py [--repeat N] [--states N] [--detail] [--no-compile-time]
+[--all-robots]``.
 
-Prints, for the paper robot, at the same random states (Pinocchio's q, v, a; the rounds of
+Prints, for the paper robot (``--all-robots``: also the test suite's prismatic-arm and three-arm
+robots), at the same random states (Pinocchio's q, v, a; the rounds of
 the evaluations are interleaved, so the ratios are of one run):
 
 - the reference closed form (:func:`swmr.closed_form.interaction_wrenches`, eqs 7a-20 in numpy,
@@ -78,10 +80,13 @@ def _child_times(cache_dir: str) -> dict:
 
 def _interleaved(fns: dict, states, repeat: int) -> dict:
     """Median microseconds per call of each function over ``repeat`` rounds; in each round every
-    function runs over all states in turn (so load changes hit them alike)."""
+    function runs over all states in turn (so load changes hit them alike), after an untimed
+    pass over 20 of them (so that none pays for the caches that the previous one filled)."""
     rounds = {label: [] for label in fns}
     for _ in range(repeat):
         for label, fn in fns.items():
+            for s in states[:20]:
+                fn(*s)
             t0 = time.perf_counter()
             for s in states:
                 fn(*s)
@@ -204,6 +209,8 @@ def main() -> None:
     parser.add_argument("--states", type=int, default=200)
     parser.add_argument("--detail", action="store_true", help="also time the reference's parts")
     parser.add_argument("--no-compile-time", action="store_true", help="skip the two fresh processes")
+    parser.add_argument("--all-robots", action="store_true",
+                        help="also the test suite's prismatic-arm and three-arm (1+3+6 DOF) robots")
     args = parser.parse_args()
     import numba
 
@@ -212,6 +219,15 @@ def main() -> None:
     robot = swmr.build_robot(swmr.PAPER)
     bench("paper robot (two 3-DOF arms)", robot.model, robot_arm_geometries(robot),
           n_states=args.states, repeat=args.repeat, detail=args.detail)
+    if args.all_robots:
+        sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+        from tests.robots import prismatic_arm_params, three_arms_params
+
+        for label, params in (("prismatic-arm robot (R-P-R + 3-DOF)", prismatic_arm_params()),
+                              ("three-arm robot (1 + 3 + 6 DOF)", three_arms_params())):  # fmt: skip
+            other = swmr.build_robot(params)
+            bench(label, other.model, robot_arm_geometries(other),
+                  n_states=args.states, repeat=args.repeat, detail=args.detail)
     if not args.no_compile_time:
         compile_times()
 

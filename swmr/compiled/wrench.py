@@ -142,7 +142,13 @@ def _arm(R, lin_acc, w0, wd0, q, qd, qdd, ee, geo, s, P, out):
     ``R`` the base orientation (3, 3), ``lin_acc`` Rddot_C0, ``w0``/``wd0`` omega_0 and
     omegadot_0 (world), ``q, qd, qdd`` the arm's joint values (P,), ``ee`` ``[f_ee, n_ee]`` (6,).
     """
+    # three allocations per arm: F, the (P + 1, 3) tables, the 3-vectors (rows of the tables
+    # indexed by link j = 1..P, or by joint j - 1 = 0..P-1, of which the last row is unused)
     F = np.empty((P + 1, 3, 3))  # link orientations: F_0 = R (base), F_j = F_{j-1} E_j exp(Delta_j q_j K_j)
+    T = np.empty((9, P + 1, 3))
+    z, lw, rw, w, wd, zd, zdd, ldd, a_C = T[0], T[1], T[2], T[3], T[4], T[5], T[6], T[7], T[8]
+    S = np.empty((11, 3))
+    tmp, step, ud, udd, fn, nn, mD, arm, bw, Iw, Ia = S[0], S[1], S[2], S[3], S[4], S[5], S[6], S[7], S[8], S[9], S[10]
     F[0] = R
     for j in range(P):
         row = geo[s + j]
@@ -157,9 +163,8 @@ def _arm(R, lin_acc, w0, wd0, q, qd, qdd, ee, geo, s, P, out):
                 F[j + 1, a, b] = acc
 
     # world vectors: z_j = F_{j-1} E_j z_j; l_j, r_j = F_j (l_j, r_j) body; r_0 = R r0 body
-    z = np.empty((P, 3))
-    lw = np.zeros((P + 1, 3))  # body k = 0 (base, l_0 = 0), 1..P
-    rw = np.empty((P + 1, 3))
+    # z (joints), lw, rw (bodies k = 0 (base, l_0 = 0), 1..P)
+    lw[0] = 0.0
     _rotate_into(rw[0], F[0], geo[s], R0_BODY)
     for j in range(P):
         row = geo[s + j]
@@ -168,11 +173,7 @@ def _arm(R, lin_acc, w0, wd0, q, qd, qdd, ee, geo, s, P, out):
         _rotate_into(rw[j + 1], F[j + 1], row, R_BODY)
 
     # (8), (17): w_j = w_{j-1} + Delta_j qd_j z_j; wd_j = wd_{j-1} + Delta_j (qdd_j z_j + qd_j zdot_j)
-    w = np.empty((P + 1, 3))
-    wd = np.empty((P + 1, 3))
-    zd = np.empty((P, 3))  # zdot_j = w_{j-1} x z_j (z_j is fixed in link j-1)
-    zdd = np.empty((P, 3))  # zddot_j = wd_{j-1} x z_j + w_{j-1} x zdot_j
-    tmp = np.empty(3)
+    # zd: zdot_j = w_{j-1} x z_j (z_j is fixed in link j-1); zdd: zddot_j = wd_{j-1} x z_j + w_{j-1} x zdot_j
     w[0], wd[0] = w0, wd0
     for j in range(P):
         _cross_into(zd[j], w[j, 0], w[j, 1], w[j, 2], z[j, 0], z[j, 1], z[j, 2])
@@ -187,13 +188,9 @@ def _arm(R, lin_acc, w0, wd0, q, qd, qdd, ee, geo, s, P, out):
 
     # (16): Rddot_Cj = Rddot_C0 + sum_{k<j} (r_k - l_k)'' + [prismatic slides]'' - l_j'', with
     # u'' = wd_k x u + w_k x (w_k x u) for u fixed in body k
-    ldd = np.zeros((P + 1, 3))
-    step = np.empty(3)  # running joint-to-joint sum of second derivatives
-    ud = np.empty(3)
-    udd = np.empty(3)
+    ldd[0] = 0.0  # l_0 = 0; step: the running joint-to-joint sum of second derivatives
     for a in range(3):
         step[a] = lin_acc[a]
-    a_C = np.empty((P, 3))
     for k in range(P + 1):
         wk0, wk1, wk2 = w[k, 0], w[k, 1], w[k, 2]
         if k > 0:  # l_k''
@@ -216,13 +213,6 @@ def _arm(R, lin_acc, w0, wd0, q, qd, qdd, ee, geo, s, P, out):
 
     # (18)-(20), outboard to inboard: f_e = f_{e+1} + m_e D_e, D_e = a_Ce - g;
     # n_e = n_{e+1} + (rt_e - l_e) x f_{e+1} + (-l_e) x m_e D_e + I_e wd_e + w_e x I_e w_e
-    fn = np.empty(3)
-    nn = np.empty(3)
-    mD = np.empty(3)
-    arm = np.empty(3)
-    bw = np.empty(3)
-    Iw = np.empty(3)
-    Ia = np.empty(3)
     for a in range(3):
         fn[a], nn[a] = ee[a], ee[3 + a]
     for e in range(P - 1, -1, -1):
@@ -296,7 +286,8 @@ def wrenches_from_pinocchio(q, v, a, ee, geo, ints):
     for i in range(6):
         if not (math.isfinite(v[i]) and math.isfinite(a[i])):
             return np.empty((0, 7))
-    qj, qdj, qddj = np.empty(J), np.empty(J), np.empty(J)
+    joints = np.empty((3, J))
+    qj, qdj, qddj = joints[0], joints[1], joints[2]
     for r in range(J):
         qj[r], qdj[r], qddj[r] = q[ints[r, IDX_Q]], v[ints[r, IDX_V]], a[ints[r, IDX_V]]
         if not (math.isfinite(qj[r]) and math.isfinite(qdj[r]) and math.isfinite(qddj[r])):
@@ -313,11 +304,11 @@ def wrenches_from_pinocchio(q, v, a, ee, geo, ints):
     R[0, 0], R[0, 1], R[0, 2] = 1.0 - sc * (y * y + zq * zq), sc * (x * y - zq * wq), sc * (x * zq + y * wq)
     R[1, 0], R[1, 1], R[1, 2] = sc * (x * y + zq * wq), 1.0 - sc * (x * x + zq * zq), sc * (y * zq - x * wq)
     R[2, 0], R[2, 1], R[2, 2] = sc * (x * zq - y * wq), sc * (y * zq + x * wq), 1.0 - sc * (x * x + y * y)
-    body_acc = np.empty(3)  # a_lin + v_ang x v_lin (base frame)
+    B = np.empty((4, 3))
+    body_acc, lin_acc, w0, wd0 = B[0], B[1], B[2], B[3]  # body_acc = a_lin + v_ang x v_lin (base frame)
     _cross_into(body_acc, v[3], v[4], v[5], v[0], v[1], v[2])
     for i in range(3):
         body_acc[i] += a[i]
-    lin_acc, w0, wd0 = np.empty(3), np.empty(3), np.empty(3)
     for i in range(3):
         lin_acc[i] = R[i, 0] * body_acc[0] + R[i, 1] * body_acc[1] + R[i, 2] * body_acc[2]
         w0[i] = R[i, 0] * v[3] + R[i, 1] * v[4] + R[i, 2] * v[5]
