@@ -459,3 +459,54 @@ def test_tire_integrator_refuses_what_it_does_not_cover():
     assert "the terrain Own has no compiled query" in unsupported(dyn)
     with pytest.raises(ValueError, match="the compiled tire path cannot run this scenario: the terrain Own"):
         CompiledTireIntegrator(dyn)
+
+
+def _drivers():
+    """Drivers of every kind: the default line, a circle with a lead-in, a double lane change,
+    an open-loop fishhook program, skid steering, coasting and braking times."""
+    from swmr.driver import DriverParams, ReferencePath, SteeringProgram
+    from swmr.maneuver import SpeedProfile
+    from swmr.standard_maneuvers import iso3888_2_lanes, lane_change_path
+
+    ackermann = dataclasses.replace(PAPER, traction="tire")
+    skid = dataclasses.replace(ackermann, steering="skid")
+    speed = SpeedProfile((0.0, 2.0, 5.0), (8.0, 12.0, 4.0))
+    circle = ReferencePath.lead_in_circle(40.0, 10.0)
+    lanes = lane_change_path(iso3888_2_lanes(3.0), 20.0, 30.0)
+    fishhook = SteeringProgram.fishhook(1.0, 0.1, 0.3)
+    return [
+        (DriverParams(), ackermann, speed),
+        (DriverParams(path=circle, coast_time=3.0), ackermann, speed),
+        (DriverParams(path=lanes, brake_time=4.0), skid, speed),
+        (DriverParams(steering_program=fishhook), ackermann, SpeedProfile.constant(10.0)),
+        (DriverParams(steering_program=fishhook, brake_time=2.0), skid, speed),
+        (DriverParams(path=circle, speed_ki=50.0), skid, speed),  # a large integral: the torque clips
+    ]
+
+
+@pytest.mark.parametrize("case", range(6))
+def test_compiled_driver_equals_the_driver(case):
+    """CompiledDriver against swmr.driver.Driver on 300 random inputs along a run (time 0..6 s,
+    positions near and off the path, headings, speeds, yaw rates): every DriveCommand field and the
+    PI integral after advance, to 1e-12 of their scale; a large speed gain saturates the torque
+    (anti-windup)."""
+    from swmr.compiled.tire_step import CompiledDriver
+    from swmr.driver import Driver, DriverInputs
+
+    params, robot, speed = _drivers()[case]
+    ref, got = Driver(params, robot, speed), CompiledDriver(params, robot, speed)
+    rng = np.random.default_rng(case)
+    for t in np.linspace(0.0, 6.0, 300):
+        x = 8.0 * t + rng.normal(0.0, 3.0)
+        inputs = DriverInputs(t=float(t), x=float(x), y=float(rng.normal(0.0, 4.0)), yaw=float(rng.uniform(-3.2, 3.2)),
+                              forward_speed=float(rng.normal(8.0, 4.0)), yaw_rate=float(rng.normal(0.0, 0.3)))
+        a, b = ref.command(inputs), got.command(inputs)
+        _close("wheel_torque", b.wheel_torque, a.wheel_torque, floor=1.0)
+        _close("steer_angles", b.steer_angles, a.steer_angles, floor=1.0)
+        _close("steer_angle", [b.steer_angle], [a.steer_angle], floor=1.0)
+        assert a.locked == b.locked
+        ref.advance(5e-3, inputs)
+        got.advance(5e-3, inputs)
+        _close("integral", [got.integral], [ref.integral], floor=1.0)
+    twin = CompiledDriver.of(ref)
+    assert twin.integral == ref.integral and twin.params is ref.params
