@@ -548,7 +548,7 @@ def _run(scenario, dyn, integ, q, v, progress, sink, stop: StopRequest) -> Resul
                 raise SimulationInterrupted(
                     f"interrupted by {name} at t = {t:.6g} s; {len(rec)} samples kept (to t = {rec.last_t:.6g} s)",
                     time=rec.last_t, partial=partial)
-            if k % PRIME_BLOCK == 0:  # the arm reference for the next block of steps, vectorized
+            if k % PRIME_BLOCK == 0 and integ.engine == "python":  # the arm reference of the next steps, vectorized
                 ks = np.arange(k, min(k + PRIME_BLOCK, n_steps) + 1) * h  # as step() computes them
                 dyn.prime_arm_reference(np.concatenate((ks, ks + 0.5 * h, ks + h)))
             if tires:  # the driver, once per step, its command held over the step
