@@ -559,7 +559,7 @@ class WrenchEvaluator:
         nq, nv: The model's sizes.
 
     Raises:
-        ParameterError: The model's root joint is not a free flyer.
+        ParameterError: The model's root joint is not a free flyer, or there is no arm.
         UnknownNameError: An arm joint that the model does not have.
     """
 
@@ -574,6 +574,8 @@ class WrenchEvaluator:
         if model.njoints < 2 or model.joints[1].shortname() != "JointModelFreeFlyer" \
                 or model.idx_qs[1] != 0 or model.idx_vs[1] != 0:
             raise ParameterError("model", model.name, "must have a free-flyer root joint at q[0:7], v[0:6]")
+        if len(geometries) == 0:
+            raise ParameterError("geometries", (), "must hold at least one arm (the robot has none)")
         arms = locate_arms(model, geometries)
         self.geometries = tuple(geometries)
         self.names = tuple(g.name for g in self.geometries)

@@ -194,11 +194,13 @@ def test_bad_input_is_refused_naming_it(paper_robot):
         evaluator.from_motions(base_motion_from_pinocchio(q, v, a), [])
 
 
-def test_a_model_without_a_free_flyer_or_an_arm_joint_is_refused(paper_robot):
+def test_a_model_without_a_free_flyer_an_arm_or_an_arm_joint_is_refused(paper_robot):
     fixed = pin.Model()  # a fixed-base model with one revolute joint
     fixed.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "j")
     with pytest.raises(ParameterError, match="free-flyer root joint"):
         WrenchEvaluator(fixed, robot_arm_geometries(paper_robot))
+    with pytest.raises(ParameterError, match="at least one arm"):
+        WrenchEvaluator(paper_robot.model, ())
     other = swmr.build_robot(three_arms_params())
     with pytest.raises(UnknownNameError, match="model has no joint 'armR_q1'"):
         WrenchEvaluator(other.model, robot_arm_geometries(paper_robot))
