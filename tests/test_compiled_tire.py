@@ -487,9 +487,9 @@ def _drivers():
 @pytest.mark.parametrize("case", range(6))
 def test_compiled_driver_equals_the_driver(case):
     """CompiledDriver against swmr.driver.Driver on 300 random inputs along a run (time 0..6 s,
-    positions near and off the path, headings, speeds, yaw rates): every DriveCommand field and the
-    PI integral after advance, to 1e-12 of their scale; a large speed gain saturates the torque
-    (anti-windup)."""
+    positions near and off the path, headings, speeds, yaw rates): every DriveCommand field, the
+    PI integral after advance and the path errors, to 1e-12 of their scale; a large speed gain
+    saturates the torque (anti-windup)."""
     from swmr.compiled.tire_step import CompiledDriver
     from swmr.driver import Driver, DriverInputs
 
@@ -508,5 +508,7 @@ def test_compiled_driver_equals_the_driver(case):
         ref.advance(5e-3, inputs)
         got.advance(5e-3, inputs)
         _close("integral", [got.integral], [ref.integral], floor=1.0)
+        _close("path errors", got.path_errors(inputs.x, inputs.y, inputs.yaw),
+               ref.path_errors(inputs.x, inputs.y, inputs.yaw), floor=1.0)
     twin = CompiledDriver.of(ref)
     assert twin.integral == ref.integral and twin.params is ref.params

@@ -36,7 +36,7 @@ from swmr import validate
 from swmr.compiled import tire as T
 from swmr.compiled.reference import pack_trajectories, quintic, speed_reference
 from swmr.compiled.terrain import pack_terrain
-from swmr.driver import DriveCommand, Driver, DriverInputs
+from swmr.driver import DriveCommand, Driver, DriverInputs, _wrap
 from swmr.dynamics import TRACKING_KD, TRACKING_KP, Evaluation, RobotDynamics
 from swmr.errors import ParameterError, SwmrError
 from swmr.maneuver import QuinticTrajectory
@@ -490,6 +490,14 @@ def _project(dtab, dint, x, y):
 
 
 @numba.njit(cache=True)
+def path_errors_kernel(dtab, dint, x, y):
+    """``(lateral error [m], path heading [rad])`` at the nearest path point to (x, y) [m]
+    (:meth:`swmr.driver.ReferencePath.project`; the headings after the path's arrays in ``dtab``)."""
+    _, lateral, k = _project(dtab, dint, x, y)
+    return lateral, dtab[dint[DI_OFF_S] + dint[DI_NPATH] + k]
+
+
+@numba.njit(cache=True)
 def _point_at(dtab, dint, s):
     """:meth:`swmr.driver.ReferencePath.point_at`: the path point at arc length ``s`` [m]."""
     n = dint[DI_NPATH] - 1
@@ -594,7 +602,7 @@ class CompiledDriver(Driver):
         dp[DP_DRIVEN:DP_DRIVEN + 4] = self.driven
         pieces = [dp, np.asarray(self.speed.times, float), np.asarray(self.speed.speeds, float),
                   *((prog._t, prog._a) if prog is not None else (np.zeros(0), np.zeros(0))),
-                  path._p.ravel(), path._d.ravel(), path._seg, path._u.ravel(), path._s]
+                  path._p.ravel(), path._d.ravel(), path._seg, path._u.ravel(), path._s, path._heading]
         offsets = np.cumsum([0] + [a.size for a in pieces])
         self._dtab = np.concatenate(pieces).astype(float)
         di = np.zeros(N_DI, dtype=np.int64)
@@ -625,6 +633,12 @@ class CompiledDriver(Driver):
         out = self._law(inputs)
         return DriveCommand(wheel_torque=out[0:4].copy(), steer_angle=float(out[8]), steer_angles=out[4:8].copy(),
                             locked=bool(out[9]))
+
+    def path_errors(self, x: float, y: float, yaw: float) -> tuple[float, float]:
+        """:meth:`swmr.driver.Driver.path_errors`: lateral error [m] (+ = left of the path) and heading
+        error ``yaw - path heading`` wrapped to [-pi, pi) [rad]."""
+        lateral, heading = path_errors_kernel(self._dtab, self._dint, float(x), float(y))
+        return lateral, float(_wrap(yaw - heading))
 
     def advance(self, h: float, inputs) -> None:
         """:meth:`swmr.driver.Driver.advance` (the PI integral over the step, anti-windup)."""
