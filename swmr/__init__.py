@@ -36,6 +36,7 @@ from swmr.params import (
 
 from swmr.result import Result
 from swmr.batch import simulate_many
+from swmr.closed_form import WrenchEvaluator
 from swmr.urdf_arm import ArmSpec
 from swmr.urdf_base import BaseSpec
 
@@ -44,6 +45,7 @@ __version__ = "0.1.0"
 __all__ = [
     "PAPER",
     "WHEEL_NAMES",
+    "WrenchEvaluator",
     "ArmParams",
     "ArmSpec",
     "BaseParams",
