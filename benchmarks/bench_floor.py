@@ -111,17 +111,24 @@ def cpu_run(scenario, **kw):
     return CLOCK() - t0, info
 
 
-def cpu_per_step(call, scenario) -> tuple[float, dict]:
-    """CPU microseconds per step of ``call(scenario)`` (a simulate-like function returning a Result),
-    recording only its ends: (whole run - a one-step run of the same setup) / (n - 1); and the
-    whole run's info."""
-    h, n = scenario.dt, round(scenario.duration / scenario.dt)
+def cpu_one_and_whole(call, scenario) -> tuple[float, float, dict]:
+    """CPU seconds of ``call(scenario)`` (a simulate-like function returning a Result) for one step
+    and for the whole run, both recording only their ends (the same setup), and the whole run's
+    info; us/step = 1e6 (whole - one) / (n - 1)."""
+    h = scenario.dt
     t0 = CLOCK()
     call(scenario.replace(duration=h, output_dt=h))
     t1 = CLOCK()
     info = call(scenario.replace(output_dt=scenario.duration)).info
     t2 = CLOCK()
-    return 1e6 * ((t2 - t1) - (t1 - t0)) / (n - 1), info
+    return t1 - t0, t2 - t1, info
+
+
+def cpu_per_step(call, scenario) -> tuple[float, dict]:
+    """CPU microseconds per step of ``call(scenario)`` recording only its ends: (whole run - a one-step
+    run of the same setup) / (n - 1) (:func:`cpu_one_and_whole`); and the whole run's info."""
+    one, whole, info = cpu_one_and_whole(call, scenario)
+    return 1e6 * (whole - one) / (round(scenario.duration / scenario.dt) - 1), info
 
 
 def cpu_three_runs(scenario, robot, engine, initial_state=None):

@@ -37,7 +37,7 @@ import json
 
 import numpy as np
 import pinocchio as pin
-from bench_floor import CLOCK, cpu_per_step, step_floor_calls
+from bench_floor import CLOCK, cpu_one_and_whole, step_floor_calls
 
 from swmr import PAPER, ArmParams
 from swmr.dynamics import RobotDynamics
@@ -114,11 +114,16 @@ class Case:
                        initial_state=self.state0, engine="python")  # states to time Pinocchio on
         self.states = list(zip(res.q, res.v, res.a))
 
-    def step_us(self, engine):
-        """CPU microseconds per step (:func:`bench_floor.cpu_per_step`) and the engine that ran."""
-        us, info = cpu_per_step(
+    def step_cpu(self, engine):
+        """CPU seconds of a one-step run and of the whole run (:func:`bench_floor.cpu_one_and_whole`)
+        and the engine that ran."""
+        one, whole, info = cpu_one_and_whole(
             lambda sc: simulate(sc, robot=self.robot, initial_state=self.state0, engine=engine), self.scenario)
-        return us, info["engine"]
+        return one, whole, info["engine"]
+
+    def us_per_step(self, ones, wholes) -> float:
+        """CPU microseconds per step from the best one-step and whole runs."""
+        return 1e6 * (min(wholes) - min(ones)) / (round(self.scenario.duration / self.scenario.dt) - 1)
 
     def pinocchio_us(self):
         model, data, fext, h = self.robot.model, self.data, self.fext, self.scenario.dt
@@ -138,7 +143,7 @@ def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--configs", default="2x3,2x6,4x3,4x6,8x3,8x6",
                         help="robots NxP (N arms of P joints), comma separated (default 2x3,2x6,4x3,4x6,8x3,8x6)")
-    parser.add_argument("--duration", type=float, default=1.0, help="simulated time per run [s] (default 1)")
+    parser.add_argument("--duration", type=float, default=2.0, help="simulated time per run [s] (default 2)")
     parser.add_argument("--rounds", type=int, default=5, help="interleaved rounds (default 5)")
     parser.add_argument("--output-every", default="1,2,5,20",
                         help="steps per recorded sample for the output-rate table (default 1,2,5,20; plus only the ends)")
@@ -158,7 +163,7 @@ def main(argv=None) -> dict:
 
     cases = [Case(n, p, args.duration) for n, p in configs]
     for case in cases:  # warm up (imports, numba cache)
-        case.step_us("compiled")
+        case.step_cpu("compiled")
     paper = Scenario.paper()
     paper_robot = build_robot(paper.robot)
     paper_dyn = RobotDynamics(paper_robot, paper)
@@ -170,11 +175,12 @@ def main(argv=None) -> dict:
     ran = {}
     pin_rnea, pin_floor = {c.label: [] for c in cases}, {c.label: [] for c in cases}
     out_rate = {(k, e): [] for k in everies for e in ENGINES}
+    setups = {e: [] for e in ENGINES}  # CPU seconds of a one-step run (the setup) per round
     for _ in range(args.rounds):
         for case in cases:
             for engine in ENGINES:
-                us, ran[(case.label, engine)] = case.step_us(engine)
-                step[(case.label, engine)].append(us)
+                one, whole, ran[(case.label, engine)] = case.step_cpu(engine)
+                step[(case.label, engine)].append((one, whole))
             cr, fl = case.pinocchio_us()
             pin_rnea[case.label].append(cr)
             pin_floor[case.label].append(fl)
@@ -182,11 +188,11 @@ def main(argv=None) -> dict:
             kw = {"robot": paper_robot, "engine": engine, "initial_state": paper_state}
             t0 = CLOCK()
             simulate(paper.replace(duration=paper.dt, output_dt=paper.dt), **kw)  # the setup alone
-            setup = CLOCK() - t0
+            setups[engine].append(CLOCK() - t0)
             for k in everies:
                 t0 = CLOCK()
                 info = simulate(paper.replace(output_dt=k * paper.dt), **kw).info
-                out_rate[(k, engine)].append(1e6 * (CLOCK() - t0 - setup) / (n_paper - 1))
+                out_rate[(k, engine)].append(CLOCK() - t0)
                 ran[("paper", engine)] = info["engine"]
     # the Pinocchio calls a recorded sample adds, on the paper robot's states
     res = simulate(paper.replace(output_dt=20 * paper.dt), robot=paper_robot, engine="python")
@@ -208,7 +214,7 @@ def main(argv=None) -> dict:
     table = []
     for case in cases:
         row = {"robot": case.label, "arm_dof": case.dof, "nv": case.robot.model.nv,
-               **{f"{e}_us_per_step": med(step[(case.label, e)]) for e in ENGINES},
+               **{f"{e}_us_per_step": case.us_per_step(*zip(*step[(case.label, e)])) for e in ENGINES},
                "crba_rnea_us_per_step": med(pin_rnea[case.label]), "floor_us_per_step": med(pin_floor[case.label]),
                "compiled_ran": ran[(case.label, "compiled")]}
         table.append(row)
@@ -233,7 +239,8 @@ def main(argv=None) -> dict:
     for k in everies:
         per = (n_paper // k + 1) / n_paper
         row = {"steps_per_sample": k, "samples_per_step": per,
-               **{f"{e}_us_per_step": med(out_rate[(k, e)]) for e in ENGINES}}
+               **{f"{e}_us_per_step": 1e6 * (min(out_rate[(k, e)]) - min(setups[e])) / (n_paper - 1)
+                  for e in ENGINES}}
         rate_rows.append(row)
         print(f"{k:>12}{per:>14.3f}" + "".join(f"{row[f'{e}_us_per_step']:>22.1f}" for e in ENGINES))
     per = [r["samples_per_step"] for r in rate_rows]
@@ -245,7 +252,7 @@ def main(argv=None) -> dict:
 
     out = {"duration": args.duration, "rounds": args.rounds, "robots": table, "slopes_us_per_dof": slopes,
            "output_rate": rate_rows, "sample_cost_us": sample_cost, "sample_pinocchio_us": pin_sample,
-           "all": {"step": {f"{k[0]} {k[1]}": v for k, v in step.items()}, "crba_rnea": pin_rnea, "floor": pin_floor}}
+           "all": {"step_cpu_one_whole_s": {f"{k[0]} {k[1]}": v for k, v in step.items()}, "crba_rnea": pin_rnea, "floor": pin_floor}}
     if args.json:
         with open(args.json, "w") as f:
             json.dump(out, f, indent=2)
