@@ -300,7 +300,7 @@ def test_wheels_lying_flat_and_off_the_map(robot):
         with pytest.raises(error) as expected:
             TireTraction(robot, terrain).evaluate(data, v, z, _fext(model))
         comp = ct.CompiledTireTraction.build(robot, terrain)
-        for call in (lambda: comp.evaluate(data, v, z), lambda: comp.generalized(q, v, z)):
+        for call in (lambda c=comp: c.evaluate(data, v, z), lambda c=comp, q=q: c.generalized(q, v, z)):
             with pytest.raises(type(expected.value)) as got:
                 call()
             assert str(got.value) == str(expected.value)

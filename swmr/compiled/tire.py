@@ -35,8 +35,15 @@ import numba
 import numpy as np
 
 from swmr import tire as tire_law
-from swmr.compiled.terrain import OUT_OF_BOUNDS, friction_at, height_slope, out_of_bounds_error, pack_terrain
+from swmr.compiled.terrain import (
+    OUT_OF_BOUNDS,
+    friction_at,
+    height_slope,
+    out_of_bounds_error,
+    pack_terrain,
+)
 from swmr.params import WHEEL_NAMES
+from swmr.traction import TireState, TireTraction
 
 # --- status codes ---------------------------------------------------------------------------------
 
@@ -282,9 +289,9 @@ def _wheel_contact(kind, p, gx, gy, gz, tp, cx, cy, cz, ax, ay, az, out):
 @numba.njit(cache=True)
 def _npmax(a, b):
     """``np.maximum`` of two floats: NaN if either is NaN."""
-    if a != a or b != b:
+    if math.isnan(a) or math.isnan(b):
         return math.nan
-    return a if a >= b else b
+    return max(a, b)
 
 
 @numba.njit(cache=True)
@@ -637,8 +644,6 @@ class CompiledTireTraction:
     """
 
     def __init__(self, robot, terrain, packed, chain):
-        from swmr.traction import TireTraction
-
         self.robot = robot
         self.reference = TireTraction(robot, terrain)  # for the error messages: the same as the Python path's
         self.packed = packed
@@ -675,7 +680,7 @@ class CompiledTireTraction:
         raise RuntimeError(f"the compiled contact search of wheel {WHEEL_NAMES[wheel]} failed (status {status}) "
                            "where the Python one did not")
 
-    def evaluate(self, data, v, z, fext=None) -> "TireState":  # noqa: F821
+    def evaluate(self, data, v, z, fext=None) -> TireState:
         """:meth:`TireTraction.evaluate` on the kernel: from ``data`` after ``forwardKinematics``
         (positions and velocities); writes ``fext`` of the spin joints when given."""
         kin = self._kin
@@ -713,8 +718,6 @@ class CompiledTireTraction:
 
 def tire_state(ws: np.ndarray):
     """The per-wheel rows ``ws`` ``(4, NCOL)`` as a :class:`swmr.traction.TireState` (copies)."""
-    from swmr.traction import TireState
-
     return TireState(
         centre=ws[:, COL_CENTRE].copy(), contact=ws[:, COL_CONTACT].copy(), normal=ws[:, COL_NORMAL].copy(),
         heading=ws[:, COL_HEADING].copy(), lateral=ws[:, COL_LATERAL].copy(), penetration=ws[:, COL_PEN].copy(),

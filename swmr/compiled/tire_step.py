@@ -40,7 +40,6 @@ from swmr.driver import DriveCommand, Driver, DriverInputs, _wrap
 from swmr.dynamics import TRACKING_KD, TRACKING_KP, Evaluation, RobotDynamics
 from swmr.errors import ParameterError, SwmrError
 from swmr.maneuver import QuinticTrajectory
-from swmr.params import WHEEL_NAMES
 
 # rows of the work array W (each of length nv)
 XI, VS, KSUM, ASUM, ACC, TAU, TAUP, RHS, V0 = range(9)
@@ -79,7 +78,7 @@ def _suspension(p0, ks, cs, stroke, kb, s, sd):
         beyond = s - stroke
     elif s < -stroke:
         beyond = s + stroke
-    elif s == s:
+    elif not math.isnan(s):
         beyond = 0.0
     else:
         beyond = math.nan
@@ -326,7 +325,7 @@ class CompiledTireIntegrator:
     def _pack(self) -> None:
         """The kernels' parameters ``tf`` (floats) and ``ti`` (integers, with the partition of the solve)."""
         dyn, params, packed = self.dyn, self.dyn.params, self._terrain
-        chain_i, chain_f = self._reference.chain
+        chain_f = self._reference.chain[1]
         columns = []  # the prescribed arm joints in model order: (trajectory, column)
         for arm, traj in zip(params.arms, dyn._trajectories):
             columns += [(traj, c) for c in range(arm.n_joints)]
@@ -479,7 +478,7 @@ def _project(dtab, dint, x, y):
         t = min(max(t, lo), hi)
         fx, fy = px + t * dx, py + t * dy
         dist2 = (x - fx) ** 2 + (y - fy) ** 2
-        if dist2 != dist2:  # np.argmin: the first NaN, if any
+        if math.isnan(dist2):  # np.argmin: the first NaN, if any
             k_best, t_best, fx_best, fy_best = k, t, fx, fy
             break
         if dist2 < best:  # else the first smallest
@@ -528,8 +527,8 @@ def driver_law(t, x, y, yaw, fwd, yaw_rate, integral, dtab, dint, out):
     ``out[4:8]`` steer angles [rad], ``out[8]`` the bicycle angle [rad], ``out[9]`` locked (1/0),
     ``out[10:12]`` the unclipped speed torque [N m] and speed error [m/s], ``out[12]`` coasting."""
     brake, coast = dtab[DP_BRAKE], dtab[DP_COAST]
-    locked = brake == brake and t >= brake
-    coasting = (coast == coast and t >= coast) or locked
+    locked = not math.isnan(brake) and t >= brake
+    coasting = (not math.isnan(coast) and t >= coast) or locked
     # steering: the program's angle, or pure pursuit from the rear axle centre
     if dint[DI_PROGRAM] != 0:
         o, n = dint[DI_OFF_PROG], dint[DI_NPROG]
@@ -614,7 +613,7 @@ class CompiledDriver(Driver):
         self._out = np.zeros(13)
 
     @classmethod
-    def of(cls, driver: Driver) -> "CompiledDriver":
+    def of(cls, driver: Driver) -> CompiledDriver:
         """The compiled twin of ``driver`` (its parameters and its integral)."""
         twin = cls(driver.params, driver.robot, driver.speed)
         twin.integral = driver.integral
