@@ -12,7 +12,8 @@ The modes (:func:`step_modes`, base held, linear laws; eigenvalues of ``m s^2 + 
 
 - the **wheel mode**: the unsprung mass on the suspension and tire springs and dampers;
 - the **bump-stop mode**: the same on its bump stop too (only beyond the stroke);
-- with tire traction, the **slip modes** of :func:`swmr.simulate.tire_modes` (taken undamped).
+- with tire traction, the **slip modes** of :func:`swmr.simulate.tire_modes` (damping unknown: the
+  bound of the worst left-half-plane ray, 2.616, not the imaginary axis' 2.83).
 
 The admitted step is :data:`SAFETY_FACTOR` times the smallest bound (:func:`max_stable_step`). Why
 a factor, and why 0.95:
@@ -98,6 +99,21 @@ def rk4_stability_radius(lam: complex) -> float:
     return lo
 
 
+_WORST = []
+
+
+def worst_ray_radius() -> float:
+    """RK4's smallest stability bound on ``|lambda| dt`` over all rays of the closed left half plane
+    [-]: 2.6156 (at 122.7 deg), the bound of a mode whose damping is not known. Scanned in 0.1 deg,
+    then 1e-3 deg around the smallest."""
+    if not _WORST:
+        ray = lambda deg: rk4_stability_radius(complex(math.cos(math.radians(deg)), math.sin(math.radians(deg))))  # noqa: E731
+        coarse = np.arange(90.1, 180.0, 0.1)
+        best = float(coarse[int(np.argmin([ray(a) for a in coarse]))])
+        _WORST.append(min(ray(a) for a in np.arange(best - 0.1, best + 0.1, 1e-3)))
+    return _WORST[0]
+
+
 @dataclass(frozen=True)
 class StepMode:
     """One mode that bounds the step.
@@ -124,12 +140,13 @@ class StepMode:
         return abs(self.lam) / (2.0 * math.pi)
 
 
-def _mode(name: str, lams, hint: str) -> StepMode:
-    """The most restrictive of the eigenvalues ``lams`` of one mode as a :class:`StepMode`."""
+def _mode(name: str, lams, hint: str, damping_known: bool = True) -> StepMode:
+    """The most restrictive of the eigenvalues ``lams`` of one mode as a :class:`StepMode`; without
+    ``damping_known``, its bound is the worst ray's (:func:`worst_ray_radius`)."""
     best = None
     for lam in lams:
         lam = complex(lam.real, abs(lam.imag))
-        radius = rk4_stability_radius(lam)
+        radius = rk4_stability_radius(lam) if damping_known else worst_ray_radius()
         dt = radius / abs(lam)
         if best is None or dt < best.dt_stable:
             best = StepMode(name, lam, radius, dt, SAFETY_FACTOR * dt, hint)
@@ -165,7 +182,8 @@ def step_modes(params: RobotParams) -> list[StepMode]:
         for name, lam in tire_modes(params).items():
             modes.append(_mode(
                 f"tire traction: '{name}' (at {TIRE_LOAD_FACTOR:g} x the static wheel load and mu = "
-                f"{TIRE_MU_BOUND:g})", [complex(0.0, lam)], "lower dt or raise tire.relaxation_long/_lat"))
+                f"{TIRE_MU_BOUND:g})", [complex(0.0, lam)], "lower dt or raise tire.relaxation_long/_lat",
+                damping_known=False))
     return modes
 
 

@@ -102,9 +102,14 @@ def test_tire_traction_adds_its_slip_modes():
     names = [m.name for m in step_modes(tire)]
     assert any("longitudinal slip" in n for n in names) and any("lateral slip" in n for n in names)
     lam = {n: lam for n, lam in simulate_module.tire_modes(tire).items()}
-    for m in step_modes(tire)[2:]:  # undamped: the imaginary axis' bound 2 sqrt(2)
+    worst = step_size.worst_ray_radius()
+    for m in step_modes(tire)[2:]:  # damping unknown: the worst ray's bound
         key = next(k for k in lam if k in m.name)
-        assert m.dt_stable == pytest.approx(2.0 * math.sqrt(2.0) / lam[key], rel=1e-14)
+        assert m.dt_stable == pytest.approx(worst / lam[key], rel=1e-14)
+    # the worst ray: below the bound of every ray of a 0.05 deg scan, and above their minimum by < 1e-6
+    radii = [rk4_stability_radius(np.exp(1j * a)) for a in np.radians(np.arange(90.05, 180.0, 0.05))]
+    assert min(radii) - 1e-6 < worst <= min(radii)
+    assert worst == pytest.approx(2.6156, abs=1e-4)
 
 
 def _jacobian_eigenvalues(scenario):
