@@ -200,12 +200,15 @@ class _Sine:
 
     mu = 0.8
 
+    def __init__(self, amplitude=0.02):
+        self.amplitude = amplitude  # [m]
+
     def height(self, x, y):
-        return 0.02 * np.sin(np.asarray(x))
+        return self.amplitude * np.sin(np.asarray(x))
 
     def gradient(self, x, y):
         x = np.asarray(x, dtype=float)
-        return 0.02 * np.cos(x), np.zeros_like(x)
+        return self.amplitude * np.cos(x), np.zeros_like(x)
 
     def normal(self, x, y):
         hx, hy = self.gradient(x, y)
@@ -214,7 +217,7 @@ class _Sine:
 
     def height_and_slope(self, x, y):
         x = np.asarray(x, dtype=float)
-        return 0.02 * np.sin(x), 0.02 * np.cos(x), np.zeros_like(x)
+        return self.amplitude * np.sin(x), self.amplitude * np.cos(x), np.zeros_like(x)
 
     def friction(self, x, y):
         return np.full(np.shape(x), self.mu)
@@ -224,8 +227,8 @@ def test_what_the_compiled_path_cannot_run_runs_on_python_and_says_why():
     res = simulate(Scenario.paper().replace(terrain=_Sine()), duration=0.2)
     assert res.info["engine"] == "python" and "_Sine" in res.info["engine_note"]
     tire = swmr.with_value(PAPER, "traction", "tire")
-    res = simulate(Scenario.paper().replace(robot=tire), duration=0.05, dt=0.0025)
-    assert res.info["engine"] == "python" and "tire" in res.info["engine_note"]
+    res = simulate(Scenario.paper().replace(robot=tire, terrain=_Sine(0.0)), duration=0.05, dt=0.0025)
+    assert res.info["engine"] == "python" and "_Sine" in res.info["engine_note"]
 
 
 def test_the_default_engine_is_compiled_and_reports_its_first_use():

@@ -1,8 +1,16 @@
-"""The compiled hot path: the force laws, terrain, arm reference and hybrid solve in numba
-kernels around Pinocchio's own RNEA and CRBA (which are called, never rewritten).
+"""The compiled hot path: the force laws, terrain, arm reference, tire and driver laws and the
+hybrid solve in numba kernels around Pinocchio's own RNEA and CRBA (called, never rewritten).
+
+- :mod:`swmr.compiled.integrator` (kernels in :mod:`swmr.compiled.paper`): the paper's traction;
+- :mod:`swmr.compiled.tire_step` (kernels in :mod:`swmr.compiled.tire`): tire traction, with
+  :class:`swmr.compiled.tire_step.CompiledDriver`;
+- :mod:`swmr.compiled.terrain`, :mod:`swmr.compiled.reference`: the terrain queries and the
+  manoeuvre's references both use; :mod:`swmr.compiled.wrench`: the closed-form wrench
+  (:class:`swmr.closed_form.WrenchEvaluator`).
 
 The pure-Python path (:mod:`swmr.dynamics`, :class:`swmr.simulate.Integrator`) stays the
-readable reference; ``tests/test_compiled.py`` holds the two equal to 1e-12.
+readable reference; ``tests/test_compiled.py`` and ``tests/test_compiled_tire.py`` hold the two
+equal to rounding. The kernels are compiled on first use and cached by numba in ``__pycache__``.
 """
 
 from __future__ import annotations
@@ -12,11 +20,21 @@ def compiled_integrator(dyn, fallback):
     """The compiled integrator of ``dyn`` or, where the compiled path does not support the
     scenario, ``fallback(dyn)`` whose ``describe()`` says why (see
     :func:`swmr.simulate.make_integrator`)."""
-    from swmr.compiled.integrator import CompiledIntegrator, unsupported
+    if dyn.tire_traction:
+        from swmr.compiled.tire_step import CompiledDriver, CompiledTireIntegrator, unsupported
+        from swmr.driver import Driver
 
-    reason = unsupported(dyn)
-    if reason is None:
-        return CompiledIntegrator(dyn)
+        reason = unsupported(dyn)
+        if reason is None:
+            if type(dyn.driver) is Driver:  # the same laws on kernels, its state carried over
+                dyn.driver = CompiledDriver.of(dyn.driver)
+            return CompiledTireIntegrator(dyn)
+    else:
+        from swmr.compiled.integrator import CompiledIntegrator, unsupported
+
+        reason = unsupported(dyn)
+        if reason is None:
+            return CompiledIntegrator(dyn)
     integ = fallback(dyn)
     integ.describe = lambda: {"engine": "python", "engine_note": reason}
     return integ

@@ -23,7 +23,7 @@ load of numba's cache (``__pycache__``) when an earlier process compiled them.""
 def unsupported(dyn: RobotDynamics) -> str | None:
     """Why ``dyn`` cannot run on the compiled paper-traction path, or None if it can."""
     if dyn.tire_traction:
-        return "tire traction runs on the Python path"
+        return "tire traction (see swmr.compiled.tire_step)"
     if pack_terrain(dyn.terrain) is None:
         return f"the terrain {type(dyn.terrain).__name__} has no compiled query (only swmr.terrain's built-in kinds)"
     model = dyn.model
