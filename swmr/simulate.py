@@ -34,6 +34,7 @@ from swmr.errors import (
     SwmrError,
 )
 from swmr.frames import base_rotation, euler_xyz
+from swmr.lie import tangent_map
 from swmr.maneuver import Scenario
 from swmr.model import Robot, build_robot
 from swmr.params import WHEEL_NAMES, RobotParams
@@ -153,9 +154,10 @@ class Integrator:
         return self.dyn.derivative(t, q, v, z)
 
     def _tangent(self, xi: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """d(xi)/dt for q = q_n (+) xi moving with velocity v (base: Jlog6 v)."""
+        """d(xi)/dt for q = q_n (+) xi moving with velocity v (base: Jlog6(exp6(xi)) v, by
+        :func:`swmr.lie.tangent_map`: Pinocchio's Jlog6 loses digits at small angles)."""
         k = v.copy()
-        k[:6] = pin.Jlog6(pin.exp6(pin.Motion(xi[:6]))) @ v[:6]
+        k[:6] = tangent_map(xi) @ v[:6]
         return k
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray, h: float, a1: np.ndarray, z=None, dz1=None):

@@ -342,10 +342,10 @@ def choose_step(scenario, rtol: float, *, robot=None, engine: str | None = None,
     samples only; the first takes the largest admitted step, the next the candidate predicted by
     RK4's local error ~ dt^5 (with a 0.95 margin), until one meets the tolerance.
 
-    The estimate sees RK4's smooth truncation error only. On the paper run that is the error down to
-    5 ms; below it the base's x carries an error of ~3e-9 m from the ramp on (t > 1.4 s) that hardly
-    shrinks with dt (4.5e-9, 3.1e-9 m at 2.5, 1.25 ms against 0.31 ms, course keeper on or off) and
-    that the sampled steps do not see: a tolerance below ~1e-9 m is then met by the estimate only.
+    The estimate sees RK4's truncation error. (An error of ~3e-9 m that hardly shrank below 5 ms,
+    which the sampled steps did not see, came from Pinocchio's ``Jlog6`` at small angles; RK4's
+    tangent map now comes from :func:`swmr.lie.tangent_map`, and the order is 4 again:
+    ``tests/test_lie.py``.)
 
     Args:
         scenario: The :class:`swmr.maneuver.Scenario` (its ``dt`` is ignored).

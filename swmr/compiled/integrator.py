@@ -9,6 +9,7 @@ import numpy as np
 import pinocchio as pin
 
 from swmr.compiled import paper as K
+from swmr.compiled.lie import tangent_series
 from swmr.compiled.reference import pack_trajectories
 from swmr.compiled.terrain import out_of_bounds_error, pack_terrain
 from swmr.dynamics import TRACKING_KD, TRACKING_KP, Evaluation, RobotDynamics
@@ -116,6 +117,7 @@ class CompiledIntegrator:
         self.W = np.zeros((K.N_ROWS, nv))
         self.out = np.zeros(K.N_OUT)
         self._zero = np.zeros(nv)
+        self._J = np.zeros((6, 6))  # the stage tangent map, when the series gives it (swmr.lie)
         if _first_use_seconds is None:
             t0 = time.perf_counter()
             q = dyn.robot.home_configuration()
@@ -167,13 +169,14 @@ class CompiledIntegrator:
         model, data, W, out = self.model, self.data, self.W, self.out
         fp, ip, tab, gz, gmu = self.fp, self.ip, self.tab, self.gz, self.gmu
         integrate, crba, rnea, exp6, jlog6, zero = pin.integrate, pin.crba, pin.rnea, pin.exp6, pin.Jlog6, self._zero
+        Jbuf = self._J
         xi, vs = W[K.XI], W[K.VS]
         K.begin(t, h, q, v, a1, W, ip, tab)
         for s in (2, 3, 4):
             qs = integrate(model, q, xi)
             M = crba(model, data, qs)
             nle = rnea(model, data, qs, vs, zero)
-            J = jlog6(exp6(xi[:6]))
+            J = Jbuf if tangent_series(xi, Jbuf) else jlog6(exp6(xi[:6]))
             status = K.stage(s, t, h, q, qs, M, nle, J, W, out, fp, ip, tab, gz, gmu)
             if status != K.OK:
                 self._check(status)

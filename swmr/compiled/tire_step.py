@@ -34,6 +34,7 @@ import pinocchio as pin
 
 from swmr import validate
 from swmr.compiled import tire as T
+from swmr.compiled.lie import tangent_series
 from swmr.compiled.reference import pack_trajectories, quintic, speed_reference
 from swmr.compiled.terrain import pack_terrain
 from swmr.driver import DriveCommand, Driver, DriverInputs, _wrap
@@ -303,6 +304,7 @@ class CompiledTireIntegrator:
         self.ws = np.zeros((4, T.NCOL))
         self.out = np.zeros(N_OUT)
         self._zero = np.zeros(nv)
+        self._J = np.zeros((6, 6))  # the stage tangent map, when the series gives it (swmr.lie)
         if _first_use_seconds is None:
             t0 = time.perf_counter()
             self._warm_up()
@@ -436,13 +438,14 @@ class CompiledTireIntegrator:
         model, data, W, Z, ws, out = self.model, self.data, self.W, self.Z, self.ws, self.out
         ti, tf, gz, gmu = self.ti, self.tf, self.gz, self.gmu
         integrate, crba, rnea, exp6, jlog6, zero = pin.integrate, pin.crba, pin.rnea, pin.exp6, pin.Jlog6, self._zero
+        Jbuf = self._J
         xi, vs = W[XI], W[VS]
         begin(t, h, q, v, a1, z, dz1, W, Z, ti, tf)
         for s in (2, 3, 4):
             qs = integrate(model, q, xi)
             M = crba(model, data, qs)
             nle = rnea(model, data, qs, vs, zero)
-            J = jlog6(exp6(xi[:6]))
+            J = Jbuf if tangent_series(xi, Jbuf) else jlog6(exp6(xi[:6]))
             status = stage(s, t, h, q, qs, M, nle, J, W, Z, ws, out, ti, tf, gz, gmu)
             if status != OK:
                 self._check(status)
