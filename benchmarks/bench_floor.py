@@ -3,13 +3,14 @@
 Run: ``python benchmarks/bench_floor.py [--rounds N] [--duration S] [--json PATH]``.
 
 The floor of a step is the Pinocchio calls one RK4 (Munthe-Kaas) step of the engine that
-ran makes: 4 x (``crba`` + ``rnea``) for the four stage derivatives, 4 x ``integrate``
-(three stages and the update) and 3 x ``exp6`` + ``Jlog6`` (the stage tangents), called
-from Python on the states the run went through, in the same process right after the runs.
-The Python path (:class:`swmr.simulate.Integrator`, :mod:`swmr.dynamics`) calls ``rnea``
-with the accelerations and ``fext`` and ``exp6`` on a ``pin.Motion``; the compiled one
-(:mod:`swmr.compiled.integrator`) ``rnea`` at zero acceleration without ``fext`` and
-``exp6`` on the array: each step is divided by its own engine's floor.
+ran makes: 4 x (``crba`` + ``rnea``) for the four stage derivatives and 4 x ``integrate``
+(three stages and the update), called from Python on the states the run went through, in
+the same process right after the runs. (The stage tangents ``Jlog6(exp6(xi))`` come from
+:func:`swmr.lie.tangent_map`'s series at the paper run's angles, below 0.1 rad, not from
+Pinocchio, whose ``Jlog6`` loses digits there.) The Python path
+(:class:`swmr.simulate.Integrator`, :mod:`swmr.dynamics`) calls ``rnea`` with the
+accelerations and ``fext``; the compiled one (:mod:`swmr.compiled.integrator`) ``rnea`` at
+zero acceleration without ``fext``: each step is divided by its own engine's floor.
 
 All figures are CPU time of this process (``time.process_time``): on a shared machine the
 other processes deschedule this one, which wall time counts and CPU time does not. The step:
@@ -49,10 +50,9 @@ def step_floor_calls(model, data, fext, q, v, a, xi, engine="compiled"):
     """The Pinocchio calls of one RK4 step of ``engine`` at state (q, v) (tangent ``xi``).
 
     ``"python"`` (:class:`swmr.simulate.Integrator` on :mod:`swmr.dynamics`): ``rnea`` with the
-    accelerations ``a`` and ``fext``, ``exp6`` of a ``pin.Motion``; ``"compiled"``
-    (:mod:`swmr.compiled.integrator`): ``rnea`` at zero acceleration without ``fext`` (the
-    ground forces enter as J^T f), ``exp6`` of the array. Both: 4 x crba, 4 x rnea,
-    4 x integrate, 3 x exp6 + Jlog6.
+    accelerations ``a`` and ``fext``; ``"compiled"`` (:mod:`swmr.compiled.integrator`): ``rnea``
+    at zero acceleration without ``fext`` (the ground forces enter as J^T f). Both: 4 x crba,
+    4 x rnea, 4 x integrate.
     """
     if engine == "python":
         for _ in range(4):
@@ -60,8 +60,6 @@ def step_floor_calls(model, data, fext, q, v, a, xi, engine="compiled"):
             pin.rnea(model, data, q, v, a, fext)
         for _ in range(4):
             pin.integrate(model, q, xi)
-        for _ in range(3):
-            pin.Jlog6(pin.exp6(pin.Motion(xi[:6])))
     else:
         zero = np.zeros(model.nv)
         for _ in range(4):
@@ -69,8 +67,6 @@ def step_floor_calls(model, data, fext, q, v, a, xi, engine="compiled"):
             pin.rnea(model, data, q, v, zero)
         for _ in range(4):
             pin.integrate(model, q, xi)
-        for _ in range(3):
-            pin.Jlog6(pin.exp6(xi[:6]))
 
 
 CLOCK = time.process_time
@@ -87,8 +83,6 @@ def time_floor(model, data, fext, states, h):
         "rnea (a, fext): python": lambda q, v, a, xi: pin.rnea(model, data, q, v, a, fext),
         "rnea (a = 0): compiled": lambda q, v, a, xi: pin.rnea(model, data, q, v, zero),
         "integrate": lambda q, v, a, xi: pin.integrate(model, q, xi),
-        "exp6(Motion) + Jlog6: python": lambda q, v, a, xi: pin.Jlog6(pin.exp6(pin.Motion(xi[:6]))),
-        "exp6(array) + Jlog6: compiled": lambda q, v, a, xi: pin.Jlog6(pin.exp6(xi[:6])),
     }
     out = {}
     for engine in ENGINES:
@@ -198,8 +192,7 @@ def main(argv=None) -> dict:
           f"CPU time, best of {args.rounds} interleaved rounds; pinocchio {pin.__version__}")
     print("\nPinocchio floor of one step (the same calls a step makes, on the run's states)")
     print(f"{'call':<32}{'us per call':>12}{'calls/step':>12}")
-    for name, n in (("crba", 4), ("rnea (a, fext): python", 4), ("rnea (a = 0): compiled", 4), ("integrate", 4),
-                    ("exp6(Motion) + Jlog6: python", 3), ("exp6(array) + Jlog6: compiled", 3)):
+    for name, n in (("crba", 4), ("rnea (a, fext): python", 4), ("rnea (a = 0): compiled", 4), ("integrate", 4)):
         print(f"{name:<32}{floor[name]:>12.2f}{n:>12d}")
     for engine in ENGINES:
         print(f"{'floor per step: ' + engine:<32}{floor['floor per step: ' + engine]:>12.2f}")

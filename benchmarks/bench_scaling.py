@@ -10,7 +10,7 @@ and links z, x, x, x, z, x, the first P of each), every joint moving on a quinti
 run, on the paper terrain at 8 m/s. Per robot: microseconds per step of ``swmr.simulate``
 (both engines, ``output_dt = duration``: the step alone), and in the same round the Pinocchio
 calls alone on states of the run: the ``4 x (crba + rnea)`` of a step, and the whole floor of
-a step (those plus 4 x ``integrate`` and 3 x ``exp6 + Jlog6``, as ``bench_floor.py``), both as
+a step (those plus 4 x ``integrate``, as ``bench_floor.py``), both as
 the compiled step calls them (``rnea`` at zero acceleration, no ``fext``: the fewer).
 The extra cost per arm DOF is the least-squares slope over the robots of us/step against
 the total arm DOF; the target (issue 13) is slope(step) / slope(crba + rnea) <= 1.5.

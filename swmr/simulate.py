@@ -567,7 +567,7 @@ def _run(scenario, dyn, integ, q, v, progress, sink, stop: StopRequest) -> Resul
                     raise invalid
             if k == n_steps:
                 break
-            else:
+            if k % every:  # not a sample: the rates alone
                 a1, dz1 = integ.rates(t, q, v, z if tires else None)
             if tires:
                 q_new, v_new, z_new = integ.step(t, q, v, h, a1, z, dz1)
