@@ -135,11 +135,12 @@ def _compare_runs(sc, *, duration, **kwargs):
     assert np.max(np.abs(got.a - want.a)) <= 1e-12 * wheel_accel
     for name in want.df.columns:
         if want.df[name].dtype.kind == "f":
+            a, b = got.df[name].to_numpy(), want.df[name].to_numpy()
+            np.testing.assert_array_equal(np.isnan(a), np.isnan(b), err_msg=name)  # NaN where undefined, both
             scale = p.total_mass * p.gravity if name.startswith(("susp", "tire", "drive", "arm")) else 1.0
-            err = np.max(np.abs(got.df[name].to_numpy() - want.df[name].to_numpy()), initial=0.0)
             # forces against the weight; stab_fa [rad N m] and stab_mhs against their own scale
-            scale = max(scale, float(np.nanmax(np.abs(want.df[name].to_numpy()), initial=0.0)))
-            assert err <= 1e-11 * scale or (np.isnan(err) and want.df[name].isna().equals(got.df[name].isna())), name
+            scale = max(scale, float(np.nanmax(np.abs(b), initial=0.0)))
+            assert np.nanmax(np.abs(a - b), initial=0.0) <= 1e-11 * scale, name
         elif name == "stab_edge":
             # where two edges tie (the robot is symmetric fore-aft: FR-FL and BL-BR have the same
             # force angle), rounding picks one; the margin is then the same (checked above)
@@ -231,7 +232,32 @@ def test_what_the_compiled_path_cannot_run_runs_on_python_and_says_why():
     assert res.info["engine"] == "python" and "_Sine" in res.info["engine_note"]
 
 
-def test_the_default_engine_is_compiled_and_reports_its_first_use():
-    res = simulate(Scenario.paper(), duration=0.1)
-    assert res.info["engine"] == "compiled"
-    assert res.info["compile_seconds"] > 0.0 and math.isfinite(res.info["compile_seconds"])
+def test_the_default_engine_is_compiled_and_reports_its_first_use(monkeypatch):
+    from swmr.compiled import warm
+
+    monkeypatch.setattr(warm, "_warmed", set())  # as in a new process: the first run pays
+    first = simulate(Scenario.paper(), duration=0.1)
+    again = simulate(Scenario.paper(), duration=0.1)
+    assert first.info["engine"] == again.info["engine"] == "compiled"
+    assert first.info["compile_seconds"] > 0.0 and again.info["compile_seconds"] == 0.0
+
+
+@pytest.mark.parametrize("traction", ["paper", "tire"])
+def test_the_first_run_of_a_process_may_start_off_the_home_position(monkeypatch, traction):
+    """The kernels warm up on a level copy of the scenario, not on its terrain: a heightmap that
+    does not hold the home position (x = 0) runs from a state given on it, on both engines."""
+    from swmr.compiled import warm
+
+    x, y = np.linspace(20.0, 60.0, 81), np.linspace(-4.0, 4.0, 17)
+    params = swmr.with_value(PAPER, "traction", traction)
+    sc = Scenario.paper().replace(robot=params, terrain=Heightmap(x, y, np.zeros((x.size, y.size))),
+                                  maneuver=Maneuver(speed=SpeedProfile.constant(0.0, start_x=30.0)))
+    dyn = RobotDynamics(build_robot(params), sc.replace(terrain=Flat()))
+    q, v = static_equilibrium(dyn, 0.0)
+    q[0] = 30.0
+    runs = {}
+    for engine in ("compiled", "python"):
+        monkeypatch.setattr(warm, "_warmed", set())
+        runs[engine] = simulate(sc, duration=0.1, dt=0.0025, engine=engine, initial_state=(q, v))
+    assert runs["compiled"].info["engine"] == "compiled" and runs["compiled"].info["compile_seconds"] > 0.0
+    _close("q", runs["compiled"].q, runs["python"].q, 1e-12)

@@ -59,9 +59,9 @@ def test_pinocchios_jlog6_is_off_in_between_which_is_why_the_series_is_there(rng
 def test_the_compiled_series_equals_the_numpy_one(angle, rng):
     J = np.zeros((6, 6))
     for xi in _twists(angle, rng):
-        assert tangent_series(xi, J)
+        assert tangent_series(xi, J, np.zeros((24, 6)))
         np.testing.assert_allclose(J, tangent_map(xi), rtol=0, atol=1e-15)  # summation order only
-    assert not tangent_series(np.array([0.0, 0.0, 0.0, SERIES_ANGLE, 0.0, 0.0]), J)  # Pinocchio's part
+    assert not tangent_series(np.array([0.0, 0.0, 0.0, SERIES_ANGLE, 0.0, 0.0]), J, np.zeros((24, 6)))  # Pinocchio's part
 
 
 @pytest.mark.parametrize("engine", ["compiled", "python"])

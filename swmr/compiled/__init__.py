@@ -22,11 +22,10 @@ def compiled_integrator(dyn, fallback):
     :func:`swmr.simulate.make_integrator`)."""
     if dyn.tire_traction:
         from swmr.compiled.tire_step import CompiledDriver, CompiledTireIntegrator, unsupported
-        from swmr.driver import Driver
 
         reason = unsupported(dyn)
         if reason is None:
-            if type(dyn.driver) is Driver:  # the same laws on kernels, its state carried over
+            if _driver_compiles(dyn.driver):  # the same laws on kernels, its state carried over
                 dyn.driver = CompiledDriver.of(dyn.driver)
             return CompiledTireIntegrator(dyn)
     else:
@@ -38,3 +37,15 @@ def compiled_integrator(dyn, fallback):
     integ = fallback(dyn)
     integ.describe = lambda: {"engine": "python", "engine_note": reason}
     return integ
+
+
+def _driver_compiles(driver) -> bool:
+    """Whether :class:`swmr.compiled.tire_step.CompiledDriver` reproduces ``driver``: the exact
+    built-in classes only (it reads their arrays; a subclass's own ``__call__`` or ``project``
+    would be lost), else the driver stays Python (it runs once per step, outside the step)."""
+    from swmr.driver import Driver, ReferencePath, SteeringProgram
+    from swmr.maneuver import SpeedProfile
+
+    program = driver.params.steering_program
+    return (type(driver) is Driver and type(driver.speed) is SpeedProfile
+            and type(driver.path) is ReferencePath and (program is None or type(program) is SteeringProgram))

@@ -3,23 +3,16 @@ kernels between Pinocchio's calls, with the interface of :class:`swmr.simulate.I
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pinocchio as pin
 
 from swmr.compiled import paper as K
-from swmr.compiled.lie import tangent_series
 from swmr.compiled.reference import pack_trajectories
 from swmr.compiled.terrain import out_of_bounds_error, pack_terrain
+from swmr.compiled.warm import warm_up
 from swmr.dynamics import TRACKING_KD, TRACKING_KP, Evaluation, RobotDynamics
 from swmr.maneuver import QuinticTrajectory, SpeedProfile
 from swmr.params import WHEEL_NAMES
-
-_first_use_seconds: float | None = None
-"""Wall time of the first use of the kernels in this process [s]: their compilation, or the
-load of numba's cache (``__pycache__``) when an earlier process compiled them."""
-
 
 def unsupported(dyn: RobotDynamics) -> str | None:
     """Why ``dyn`` cannot run on the compiled paper-traction path, or None if it can."""
@@ -105,7 +98,6 @@ class CompiledIntegrator:
     engine = "compiled"
 
     def __init__(self, dyn: RobotDynamics):
-        global _first_use_seconds
         reason = unsupported(dyn)
         if reason is not None:
             raise ValueError(f"the compiled path cannot run this scenario: {reason}")
@@ -114,21 +106,18 @@ class CompiledIntegrator:
         self.data = dyn.model.createData()
         self.fp, self.ip, self.tab, self.gz, self.gmu, self._terrain = _pack(dyn)
         nv = self.model.nv
-        self.W = np.zeros((K.N_ROWS, nv))
+        self.W = np.zeros((K.N_ROWS + nv, nv))
         self.out = np.zeros(K.N_OUT)
         self._zero = np.zeros(nv)
+        self.h = dyn.scenario.dt  # [s] the step that rates() starts
+        self._begun = None  # (t, q, v, a1) of the step rates() started
         self._J = np.zeros((6, 6))  # the stage tangent map, when the series gives it (swmr.lie)
-        if _first_use_seconds is None:
-            t0 = time.perf_counter()
-            q = dyn.robot.home_configuration()
-            self.rates(0.0, q, np.zeros(nv))
-            self.step(0.0, q, np.zeros(nv), 1e-3, np.zeros(nv))
-            _first_use_seconds = time.perf_counter() - t0
+        self.compile_seconds = warm_up("paper", dyn, CompiledIntegrator)
 
     def describe(self) -> dict:
-        """``{"engine": "compiled", "compile_seconds": ...}``: the first use of the kernels in
-        this process (numba's compilation, or its cache's load) [s]."""
-        return {"engine": self.engine, "compile_seconds": _first_use_seconds}
+        """``{"engine": "compiled", "compile_seconds": ...}``: what this run paid for the kernels'
+        first use in the process [s] (numba's compilation, or its cache's load; 0.0 once done)."""
+        return {"engine": self.engine, "compile_seconds": self.compile_seconds}
 
     def _check(self, status: int) -> None:
         if status == K.OK:
@@ -146,13 +135,25 @@ class CompiledIntegrator:
         self._check(K.rates(t, q, M, nle, W, self.out, self.fp, self.ip, self.tab, self.gz, self.gmu, torques))
 
     def rates(self, t: float, q: np.ndarray, v: np.ndarray, z=None):
-        """``(dv/dt, None)`` at (t, q, v)."""
-        self._rates(t, q, v, False)
-        return self.W[K.ACC].copy(), None
+        """``(dv/dt, None)`` at (t, q, v).
+
+        It also starts a step of the scenario's ``dt`` from there (:func:`swmr.compiled.paper.
+        rates_then_begin`): a :meth:`step` from the same ``t``, ``q``, ``v`` (the same objects)
+        with these rates and that ``h`` then skips its own start."""
+        model, data, W = self.model, self.data, self.W
+        W[K.VS] = v
+        M = pin.crba(model, data, q)
+        nle = pin.rnea(model, data, q, W[K.VS], self._zero)
+        self._check(K.rates_then_begin(t, self.h, q, M, nle, W, self.out, self.fp, self.ip, self.tab, self.gz,
+                                       self.gmu))
+        a = W[K.ACC].copy()
+        self._begun = (t, q, v, a)
+        return a, None
 
     def evaluate(self, t: float, q: np.ndarray, v: np.ndarray, z=None) -> Evaluation:
         """Everything at (t, q, v) for a sample (:class:`swmr.dynamics.Evaluation`)."""
         self._rates(t, q, v, True)
+        self._begun = None
         out, dyn = self.out, self.dyn
         n_p = int(self.ip[K.IP_NP])
         public = np.empty(n_p)
@@ -171,13 +172,18 @@ class CompiledIntegrator:
         integrate, crba, rnea, exp6, jlog6, zero = pin.integrate, pin.crba, pin.rnea, pin.exp6, pin.Jlog6, self._zero
         Jbuf = self._J
         xi, vs = W[K.XI], W[K.VS]
-        K.begin(t, h, q, v, a1, W, ip, tab)
+        begun, self._begun = self._begun, None
+        if not (h == self.h and begun is not None and begun[0] == t and begun[1] is q and begun[2] is v
+                and begun[3] is a1):
+            K.begin(t, h, q, v, a1, W, ip, tab)
         for s in (2, 3, 4):
             qs = integrate(model, q, xi)
             M = crba(model, data, qs)
             nle = rnea(model, data, qs, vs, zero)
-            J = Jbuf if tangent_series(xi, Jbuf) else jlog6(exp6(xi[:6]))
-            status = K.stage(s, t, h, q, qs, M, nle, J, W, out, fp, ip, tab, gz, gmu)
+            status = K.stage(s, t, h, q, qs, M, nle, Jbuf, False, W, out, fp, ip, tab, gz, gmu)
+            if status == K.NEED_TANGENT:  # a rotation beyond the series: Pinocchio's map, exact there
+                Jbuf[:] = jlog6(exp6(xi[:6]))
+                status = K.stage(s, t, h, q, qs, M, nle, Jbuf, True, W, out, fp, ip, tab, gz, gmu)
             if status != K.OK:
                 self._check(status)
         return integrate(model, q, xi), vs.copy()

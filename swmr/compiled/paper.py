@@ -24,14 +24,16 @@ from __future__ import annotations
 import math
 
 import numba
-import numpy as np
 
+from swmr.compiled.lie import tangent_series
 from swmr.compiled.reference import course_keeper, quintic, speed_reference
 from swmr.compiled.terrain import friction_at, height_slope
 
 # rows of the work array W (each of length nv)
 XI, VS, KSUM, ASUM, ACC, TAU, TAUP, RHS, V0, QREF, VREF, AREF = range(12)
-N_ROWS = 12
+SCRATCH = 12  # 24 rows of scratch for the tangent map's series (swmr.compiled.lie)
+CHOL = 36  # nv rows: the Cholesky factor of M_ff
+N_ROWS = 36  # rows before CHOL: the work array is (N_ROWS + nv, nv)
 
 # layout of the integer parameters ip
 IP_NV, IP_NFREE, IP_NP, IP_PRESCRIBED, IP_KIND, IP_NSPEED = 0, 1, 2, 3, 4, 5
@@ -46,11 +48,13 @@ N_FP = 34
 
 # layout of the output array: what a sample records of the force laws
 OUT_CENTRE, OUT_GROUND, OUT_SUSP, OUT_TIRE, OUT_DRIVE, OUT_BAD = 0, 12, 16, 20, 24, 27
-N_OUT = 30
+OUT_REL, OUT_LEVER = 30, 42  # scratch: wheel centres in the base frame (4 x 3), tire levers (4)
+N_OUT = 46
 
-OK, TERRAIN_OUT, NOT_POSITIVE = 0, 1, 2
+OK, TERRAIN_OUT, NOT_POSITIVE, NEED_TANGENT = 0, 1, 2, 3
 """Kernel status codes: done, a query off the terrain (the point in ``out[OUT_BAD:]``), the free
-mass matrix not positive definite (its failing pivot in ``out[OUT_BAD]``)."""
+mass matrix not positive definite (its failing pivot in ``out[OUT_BAD]``), the stage's rotation
+too large for the tangent map's series (:func:`stage`: nothing done, ask Pinocchio)."""
 
 
 @numba.njit(cache=True)
@@ -89,9 +93,9 @@ def _forces(t, q, v, W, out, fp, ip, tab, gz, gmu):
     tau = W[TAU]
     for k in range(nv):
         tau[k] = 0.0
-    rel = np.empty((4, 3))  # wheel centre in the base frame
-    tire = np.empty(4)
-    lever = np.empty(4)
+    rel = out[OUT_REL:OUT_REL + 12].reshape((4, 3))  # wheel centre in the base frame
+    tire = out[OUT_TIRE:OUT_TIRE + 4]
+    lever = out[OUT_LEVER:OUT_LEVER + 4]
     n_contact = 0
     for i in range(4):
         s = q[ip[IP_Q_S + i]]
@@ -125,7 +129,6 @@ def _forces(t, q, v, W, out, fp, ip, tab, gz, gmu):
         lever[i] = lz
         if f > 0.0:
             n_contact += 1
-        out[OUT_TIRE + i] = f
         # suspension (forces.suspension_force), bump stop only beyond the stroke
         fs = fp[FP_PRELOAD + i] + fp[FP_KS] * s + fp[FP_CS] * sd
         if abs(s) > fp[FP_STROKE]:
@@ -230,7 +233,7 @@ def _solve(M, nle, W, ip, out, torques):
         for c in range(n_p):
             x -= M[i, pres[c]] * a[pres[c]]
         rhs[r] = x
-    L = np.empty((n_f, n_f))
+    L = W[CHOL:CHOL + n_f, 0:n_f]
     for j in range(n_f):
         d = M[free[j], free[j]]
         for k in range(j):
@@ -318,12 +321,29 @@ def rates(t, qs, M, nle, W, out, fp, ip, tab, gz, gmu, torques):
 
 
 @numba.njit(cache=True)
-def stage(s, t0, h, q0, qs, M, nle, J, W, out, fp, ip, tab, gz, gmu):
+def rates_then_begin(t, h, qs, M, nle, W, out, fp, ip, tab, gz, gmu):
+    """:func:`rates` at (t, qs, W[VS]) without torques, then :func:`begin` of a step of ``h`` [s]
+    from there with those rates (one call where the loop makes two: the rates of a step's start
+    and the step). Returns a status code."""
+    status = rates(t, qs, M, nle, W, out, fp, ip, tab, gz, gmu, False)
+    if status != OK:
+        return status
+    W[V0, :] = W[VS]
+    begin(t, h, qs, W[V0], W[ACC], W, ip, tab)
+    return OK
+
+
+@numba.njit(cache=True)
+def stage(s, t0, h, q0, qs, M, nle, J, given, W, out, fp, ip, tab, gz, gmu):
     """RK4 stage ``s`` (2, 3 or 4) of the step from ``t0`` [s] of length ``h`` [s], at the
     stage's configuration ``qs`` and velocity ``W[VS]``: its accelerations, its tangent rate
-    ``k = [J vs_base; vs_rest]`` (``J = Jlog6(exp6(xi))``), added to the sums with RK4's weight;
-    then stage ``s + 1``'s increment and velocity or, after stage 4, the step's increment in
-    ``W[XI]`` and new velocity in ``W[VS]`` (arms imposed at ``t0 + h``). Returns a status code."""
+    ``k = [J vs_base; vs_rest]`` (``J = Jlog6(exp6(xi))``, from :mod:`swmr.lie`'s series into
+    ``J``, or given in ``J`` if ``given``), added to the sums with RK4's weight; then stage
+    ``s + 1``'s increment and velocity or, after stage 4, the step's increment in ``W[XI]`` and
+    new velocity in ``W[VS]`` (arms imposed at ``t0 + h``). Returns a status code:
+    :data:`NEED_TANGENT` (nothing done) when the series does not apply and ``J`` is not given."""
+    if not given and not tangent_series(W[XI], J, W[SCRATCH:SCRATCH + 24]):
+        return NEED_TANGENT
     t_mid, t_end = t0 + 0.5 * h, t0 + h
     # the arm reference at this stage's time is in W: the previous stage's _prepare put it there
     status = _rates(t_mid if s < 4 else t_end, qs, M, nle, W, out, fp, ip, tab, gz, gmu, False)

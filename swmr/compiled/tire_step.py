@@ -26,7 +26,6 @@ it): the command is read from ``dyn.command`` at each :meth:`CompiledTireIntegra
 from __future__ import annotations
 
 import math
-import time
 
 import numba
 import numpy as np
@@ -37,9 +36,10 @@ from swmr.compiled import tire as T
 from swmr.compiled.lie import tangent_series
 from swmr.compiled.reference import pack_trajectories, quintic, speed_reference
 from swmr.compiled.terrain import pack_terrain
+from swmr.compiled.warm import warm_up
 from swmr.driver import DriveCommand, Driver, DriverInputs, _wrap
 from swmr.dynamics import TRACKING_KD, TRACKING_KP, Evaluation, RobotDynamics
-from swmr.errors import ParameterError, SwmrError
+from swmr.errors import ParameterError
 from swmr.maneuver import QuinticTrajectory
 
 # rows of the work array W (each of length nv)
@@ -257,10 +257,6 @@ def stage(s, t0, h, q0, qs, M, nle, J, W, Z, ws, out, ti, tf, gz, gmu):
 
 # --- the Python face ------------------------------------------------------------------------------
 
-_first_use_seconds: float | None = None
-"""Wall time of the first use of the kernels in this process [s] (compilation or cache load)."""
-
-
 def unsupported(dyn: RobotDynamics) -> str | None:
     """Why ``dyn`` (tire traction) cannot run on the compiled tire path, or None if it can."""
     if not dyn.tire_traction:
@@ -287,7 +283,6 @@ class CompiledTireIntegrator:
     engine = "compiled"
 
     def __init__(self, dyn: RobotDynamics):
-        global _first_use_seconds
         reason = unsupported(dyn)
         if reason is not None:
             raise ValueError(f"the compiled tire path cannot run this scenario: {reason}")
@@ -305,24 +300,8 @@ class CompiledTireIntegrator:
         self.out = np.zeros(N_OUT)
         self._zero = np.zeros(nv)
         self._J = np.zeros((6, 6))  # the stage tangent map, when the series gives it (swmr.lie)
-        if _first_use_seconds is None:
-            t0 = time.perf_counter()
-            self._warm_up()
-            _first_use_seconds = time.perf_counter() - t0
-
-    def _warm_up(self) -> None:
-        """One rates call and one step at the home configuration lifted clear of the ground
-        (compiles the kernels, or loads numba's cache; the dynamics' command is left as it was)."""
-        q = self.dyn.robot.home_configuration()
-        pin.forwardKinematics(self.model, self.data, q)
-        top = max(float(self.dyn.terrain.height(*self.data.oMi[j].translation[:2])) for j in self._reference.spin_joint)
-        q[2] = top + 2.0
-        v = np.zeros(self.model.nv)
-        try:
-            a, dz = self.rates(0.0, q, v, np.zeros(8))
-            self.step(0.0, q, v, 1e-3, a, np.zeros(8), dz)
-        except (SwmrError, np.linalg.LinAlgError):  # only the compilation matters here; a run reports its own
-            pass
+        self._Jscratch = np.zeros((24, 6))
+        self.compile_seconds = warm_up("tire", dyn, CompiledTireIntegrator)
 
     def _pack(self) -> None:
         """The kernels' parameters ``tf`` (floats) and ``ti`` (integers, with the partition of the solve)."""
@@ -377,8 +356,9 @@ class CompiledTireIntegrator:
         self.ti = ti
 
     def describe(self) -> dict:
-        """``{"engine": "compiled", "compile_seconds": ...}`` (the first use of the kernels in this process)."""
-        return {"engine": self.engine, "compile_seconds": _first_use_seconds}
+        """``{"engine": "compiled", "compile_seconds": ...}``: what this run paid for the kernels'
+        first use in the process [s] (compilation or cache load; 0.0 once done)."""
+        return {"engine": self.engine, "compile_seconds": self.compile_seconds}
 
     def _command(self) -> None:
         """The driver's command (held over the step) and the partition, from ``dyn``."""
@@ -445,7 +425,7 @@ class CompiledTireIntegrator:
             qs = integrate(model, q, xi)
             M = crba(model, data, qs)
             nle = rnea(model, data, qs, vs, zero)
-            J = Jbuf if tangent_series(xi, Jbuf) else jlog6(exp6(xi[:6]))
+            J = Jbuf if tangent_series(xi, Jbuf, self._Jscratch) else jlog6(exp6(xi[:6]))
             status = stage(s, t, h, q, qs, M, nle, J, W, Z, ws, out, ti, tf, gz, gmu)
             if status != OK:
                 self._check(status)
