@@ -469,7 +469,7 @@ class RobotDynamics:
         f = self.iv_free
         _, a_f, info = dposv(M[self._ix_ff], tau[f] - b[f], lower=0)
         if info != 0:
-            raise np.linalg.LinAlgError(f"mass matrix not positive definite (LAPACK dposv info {info})")
+            raise np.linalg.LinAlgError(f"mass matrix not positive definite (its leading minor of order {info} is not)")
         a[f] = a_f
         if not torques:
             return a, None

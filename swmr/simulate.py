@@ -538,7 +538,8 @@ def _run(scenario, dyn, integ, q, v, progress, sink, stop: StopRequest) -> Resul
             "us_per_step": 1e6 * wall / steps if steps else 0.0,
             "start_time": start_time, "end_time": utc_now(), "checks": monitor.entries(),
             **integ.describe(),
-            **({"error_estimate": estimator.report()} if estimator is not None else {}),
+            **({"error_estimate": estimator.report(), "error_estimate_wall_time": estimator.wall}
+               if estimator is not None else {}),
         }
 
     try:
@@ -575,7 +576,7 @@ def _run(scenario, dyn, integ, q, v, progress, sink, stop: StopRequest) -> Resul
             else:
                 q_new, v_new = integ.step(t, q, v, h, a1)
             # one cheap test per step (NaN fails the comparison); the names only when it fails
-            ok = np.abs(v_new).max() < RUNAWAY_SPEED and math.isfinite(q_new.sum())
+            ok = -RUNAWAY_SPEED < v_new.min() and v_new.max() < RUNAWAY_SPEED and math.isfinite(q_new.sum())
             if tires:
                 ok = ok and math.isfinite(z_new.sum())
             bad = None if ok else _first_bad(dyn, q_new, v_new, z_new if tires else None)

@@ -44,12 +44,13 @@ are summed into a global estimate (see :meth:`ErrorEstimator.report`).
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-from swmr.errors import ParameterError
+from swmr.errors import ParameterError, SwmrError
 from swmr.params import RobotParams
 
 SAFETY_FACTOR = 0.95
@@ -240,29 +241,36 @@ class ErrorEstimator:
         # identical runs' summaries differ)
         self.t: list[float] = []
         self.local: list[np.ndarray] = []  # per sample: |dp| [m], |dtheta| [rad], |dv_lin| [m/s], |dv_ang| [rad/s]
+        self.failed, self.failure = 0, ""  # samples whose half steps raised, and the last message
 
     def observe(self, t, q, v, a1, z, dz1, q_new, v_new, z_new):
         """Redo the step from ``(t, q, v, z)`` (rates ``a1``, ``dz1``) as two of h/2 and keep the
         difference to the run's ``(q_new, v_new, z_new)``. Returns copies of the latter, which the
         run must carry on with (an engine may hand out buffers that the extra steps overwrite)."""
-        import time
-
         wall0 = time.perf_counter()
         q_new, v_new = np.array(q_new, dtype=float), np.array(v_new, dtype=float)
         z_new = None if z is None else np.array(z_new, dtype=float)
         q, v = np.array(q, dtype=float), np.array(v, dtype=float)
         a1 = np.array(a1, dtype=float)
         integ, h2 = self.integ, 0.5 * self.h
-        if z is None:
-            qm, vm = integ.step(t, q, v, h2, a1)
-            qm, vm = np.array(qm), np.array(vm)
-            am, _ = integ.rates(t + h2, qm, vm, None)
-            q2, v2 = integ.step(t + h2, qm, vm, h2, np.array(am))
-        else:
-            z, dz1 = np.array(z, dtype=float), np.array(dz1, dtype=float)
-            qm, vm, zm = (np.array(x) for x in integ.step(t, q, v, h2, a1, z, dz1))
-            am, dzm = integ.rates(t + h2, qm, vm, zm)
-            q2, v2, _ = integ.step(t + h2, qm, vm, h2, np.array(am), zm, np.array(dzm))
+        try:
+            if z is None:
+                qm, vm = integ.step(t, q, v, h2, a1)
+                qm, vm = np.array(qm), np.array(vm)
+                am, _ = integ.rates(t + h2, qm, vm, None)
+                q2, v2 = integ.step(t + h2, qm, vm, h2, np.array(am))
+            else:
+                z, dz1 = np.array(z, dtype=float), np.array(dz1, dtype=float)
+                qm, vm, zm = (np.array(x) for x in integ.step(t, q, v, h2, a1, z, dz1))
+                am, dzm = integ.rates(t + h2, qm, vm, zm)
+                q2, v2, _ = integ.step(t + h2, qm, vm, h2, np.array(am), zm, np.array(dzm))
+        except (SwmrError, np.linalg.LinAlgError) as err:
+            # a half step's state the run never visits (e.g. off a heightmap): this sample is lost,
+            # not the run; the report counts it
+            self.failed += 1
+            self.failure = f"{type(err).__name__}: {err}"
+            self.wall += time.perf_counter() - wall0
+            return q_new, v_new, z_new
         dq = pin.difference(self.model, q_new, q2)  # q2 (-) q_new, tangent at q_new
         dv = np.asarray(v2) - v_new
         scale = 16.0 / 15.0  # the single step's error: y_h - y = C h^5, y_h/2,h/2 - y = C h^5 / 16
@@ -287,6 +295,8 @@ class ErrorEstimator:
         out = {"method": f"step doubling (RK4: 16/15 of one step of h against two of h/2) every "
                          f"{self.every} steps, local errors summed", "every": self.every,
                "samples": self.samples, "extra_rate_evaluations": 7 * self.samples}
+        if self.failed:
+            out.update(failed_samples=self.failed, last_failure=self.failure)
         if not self.samples:
             out.update(position_m=math.nan, attitude_rad=math.nan, local_position_m=math.nan,
                        local_attitude_rad=math.nan)

@@ -370,23 +370,6 @@ def test_tire_integrator_equals_the_python_one(steering, name, prescribed):
     assert d_got.locked and got.describe()["engine"] == "compiled"
 
 
-@pytest.fixture
-def compiled_tire_engine(monkeypatch):
-    """simulate(engine="compiled") with the tire integrator hooked in (the lead's
-    swmr.compiled.compiled_integrator is not changed here)."""
-    import swmr.compiled
-    from swmr.compiled.tire_step import CompiledTireIntegrator, unsupported
-
-    original = swmr.compiled.compiled_integrator
-
-    def hooked(dyn, fallback):
-        if dyn.tire_traction and unsupported(dyn) is None:
-            return CompiledTireIntegrator(dyn)
-        return original(dyn, fallback)
-
-    monkeypatch.setattr(swmr.compiled, "compiled_integrator", hooked)
-
-
 def _runs(sc):
     from swmr.simulate import simulate
 
@@ -405,8 +388,9 @@ def _level_then_bumpy():
 
 RUN_TOLERANCE = {"paper": 1e-9, "brake": 1e-9, "skid": 1e-9, "skid on cells": 1e-5}
 """Whole runs, per column, of its scale: rounding differences (the closed-form kinematics against
-Pinocchio's, an ulp) carried through the stiff tire and slip dynamics; measured 3e-13 (paper, 1 s),
-7e-11 (skid, paper terrain, 0.6 s). On heightmap cells the reference's own contact search is
+Pinocchio's, an ulp) carried through the stiff tire and slip dynamics (one state: 1e-12, above);
+measured 8.3e-11 (paper, 1 s, tire_long_BR), 7.8e-11 (brake), 6.9e-11 (skid, paper terrain,
+0.6 s), 1.4e-13 (skid on cells). On heightmap cells the reference's own contact search is
 discontinuous: next to a cell edge, one ulp of a wheel centre flips its edge search (no edge / an
 edge contact) and moves the contact by 1.5e-6 m (measured at t = 0.54 s of the "skid on cells" run:
 swmr.tire.contact_point at x = 6.497702572675239 and at the next float), so the runs part by ~2e-6
@@ -414,7 +398,7 @@ of the scale from there (measured 2.2e-6)."""
 
 
 @pytest.mark.parametrize("case", list(RUN_TOLERANCE))
-def test_tire_runs_equal_the_python_path(compiled_tire_engine, case):
+def test_tire_runs_equal_the_python_path(case):
     """Whole runs, both engines: the paper manoeuvre with tire traction (1 s), a locked-wheel stop
     (the lock at 0.3 s re-partitions the solve), a skid-steered robot on the paper terrain and onto
     bumpy heightmap cells with a friction grid (0.6 s, the front wheels on them from 0.1 s); every

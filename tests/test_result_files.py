@@ -382,7 +382,8 @@ def test_streamed_cli_files_equal_the_api_save(tmp_path, monkeypatch):
         for name in (f"timeseries.{fmt}", "state.npz", "robot.json"):
             assert (tmp_path / f"cli_{fmt}" / name).read_bytes() == (api / name).read_bytes(), name
         a, b = (json.loads((d / "summary.json").read_text()) for d in (tmp_path / f"cli_{fmt}", api))
-        for timing in ("wall_time", "real_time_factor", "us_per_step", "start_time", "end_time"):
+        for timing in ("wall_time", "real_time_factor", "us_per_step", "start_time", "end_time", "compile_seconds",
+                       "error_estimate_wall_time"):  # clock readings
             a.pop(timing), b.pop(timing)
         assert a == b
         assert json.loads((tmp_path / f"cli_{fmt}" / MANIFEST).read_text())["command"] == ["swmr", *args]

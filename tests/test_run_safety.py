@@ -58,7 +58,8 @@ def previous():
     return simulate(swmr.Scenario.paper(), duration=0.3)
 
 
-TIMINGS = ("wall_time", "real_time_factor", "us_per_step", "start_time", "end_time", "compile_seconds")  # clock readings
+TIMINGS = ("wall_time", "real_time_factor", "us_per_step", "start_time", "end_time", "compile_seconds",
+           "error_estimate_wall_time")  # clock readings
 """summary.json entries that differ between two runs of the same simulation (clock readings)."""
 
 

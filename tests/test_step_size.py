@@ -202,17 +202,18 @@ def test_the_local_error_estimate_against_the_actual_local_error(paper_robot, h)
         assert local["local_attitude_rad"] == pytest.approx(np.linalg.norm(actual[3:6]), rel=0.05)
 
 
-def test_the_run_reports_its_error_unchanged_results_and_a_bound_that_holds(paper_robot, monkeypatch):
+@pytest.mark.parametrize("engine", ["python", "compiled"])
+def test_the_run_reports_its_error_unchanged_results_and_a_bound_that_holds(paper_robot, monkeypatch, engine):
     """The paper run (4 s, 5 ms) reports ``info["error_estimate"]``; its results are bit-identical
     with the estimate off; against a converged reference (dt / 8: RK4's error 4096x smaller) the
     actual error of the base stays below the estimate's bound, and within a factor 4 of the largest
     local error (the damped wheel mode forgets a step's error in ~3 steps, |R| = 0.69 per step, so
     the global error is a few local errors; measured 0.9x on 8 s)."""
     sc = Scenario.paper().replace(duration=4.0, output_dt=0.02)
-    on = simulate(sc, robot=paper_robot, engine="python")
+    on = simulate(sc, robot=paper_robot, engine=engine)
     monkeypatch.setattr(step_size, "ERROR_ESTIMATE_EVERY", 0)
-    off = simulate(sc, robot=paper_robot, engine="python")
-    ref = simulate(sc.replace(dt=sc.dt / 8), robot=paper_robot, engine="python")
+    off = simulate(sc, robot=paper_robot, engine=engine)
+    ref = simulate(sc.replace(dt=sc.dt / 8), robot=paper_robot, engine=engine)
     assert "error_estimate" not in off.info
     assert np.array_equal(on.q, off.q) and np.array_equal(on.v, off.v) and on.df.equals(off.df)
     est = on.info["error_estimate"]

@@ -16,6 +16,8 @@ from swmr.params import WHEEL_NAMES
 
 def unsupported(dyn: RobotDynamics) -> str | None:
     """Why ``dyn`` cannot run on the compiled paper-traction path, or None if it can."""
+    if type(dyn) is not RobotDynamics:
+        return f"the dynamics are a {type(dyn).__name__}, not swmr.dynamics.RobotDynamics (its laws may differ)"
     if dyn.tire_traction:
         return "tire traction (see swmr.compiled.tire_step)"
     if pack_terrain(dyn.terrain) is None:
@@ -28,6 +30,9 @@ def unsupported(dyn: RobotDynamics) -> str | None:
         if (model.parents[jid] != 1 or model.joints[jid].shortname() != "JointModelPZ"
                 or not np.array_equal(placement.rotation, np.eye(3)) or not np.array_equal(placement.translation, r)):
             return f"wheel {w}'s joint is not a prismatic joint along the base z at the wheel position"
+    covered = np.concatenate((np.asarray(dyn.iv_free), np.asarray(dyn.iv_arm)))
+    if sorted(covered.tolist()) != list(range(model.nv)):
+        return "the model has joints that are neither the base's, a suspension's nor an arm's"
     if type(dyn.speed) is not SpeedProfile:
         return "the speed profile is not a swmr.maneuver.SpeedProfile"
     if any(type(tr) is not QuinticTrajectory for tr in dyn._trajectories):
@@ -125,7 +130,7 @@ class CompiledIntegrator:
         if status == K.TERRAIN_OUT:
             raise out_of_bounds_error(self._terrain, float(self.out[K.OUT_BAD]), float(self.out[K.OUT_BAD + 1]))
         raise np.linalg.LinAlgError(
-            f"mass matrix not positive definite (Cholesky pivot {int(self.out[K.OUT_BAD]) + 1})")
+            f"mass matrix not positive definite (its leading minor of order {int(self.out[K.OUT_BAD]) + 1} is not)")
 
     def _rates(self, t: float, q: np.ndarray, v: np.ndarray, torques: bool) -> None:
         model, data, W = self.model, self.data, self.W

@@ -377,7 +377,7 @@ class CompiledTireIntegrator:
             self._reference.ws[:] = self.ws
             self._reference._raise(status - TIRE_FAILED, int(out[OUT_BAD + 2]), float(out[OUT_BAD]),
                                    float(out[OUT_BAD + 1]))
-        raise np.linalg.LinAlgError(f"mass matrix not positive definite (Cholesky pivot {int(out[OUT_BAD]) + 1})")
+        raise np.linalg.LinAlgError(f"mass matrix not positive definite (its leading minor of order {int(out[OUT_BAD]) + 1} is not)")
 
     def _rates(self, t, q, v, z, torques) -> None:
         self._command()
