@@ -6,7 +6,8 @@ Rows (microseconds per step, the paper manoeuvre at its default step, 5 ms):
 
 - ``swmr python`` / ``swmr compiled``: ``swmr.simulate(engine=...)``, recording only its first
   and last sample (``output_dt = duration``), ``result.info["us_per_step"]``; the engine that
-  ran is ``result.info["engine"]``.
+  ran is ``result.info["engine"]``; ``swmr compiled, no estimate``: the same with the run's error
+  estimate off (``swmr.step_size.ERROR_ESTIMATE_EVERY = 0``), the step alone.
 - ``model C``: :func:`swmr.crosscheck.mujoco.simulate_mujoco`, the same robot in MuJoCo with
   swmr's force laws and the prescribed arm motion in Python callbacks (``mjcb_passive``,
   ``mjcb_control``, called at every RK4 stage), two samples recorded as well.
@@ -110,7 +111,8 @@ def main(argv=None) -> dict:
              robot=robot, engine="compiled")  # imports, numba cache
     time_bare_rollout(mujoco, m, d, state, 10)
 
-    names = ("swmr python", "swmr compiled", "model C", "MuJoCo bare, Python loop", "MuJoCo bare, rollout")
+    names = ("swmr python", "swmr compiled", "swmr compiled, no estimate", "model C", "MuJoCo bare, Python loop",
+             "MuJoCo bare, rollout")
     rows = {k: [] for k in names}
     ratios = {k: [] for k in names}  # per round, against the bare loop timed around each row
     ran = {}
@@ -118,12 +120,21 @@ def main(argv=None) -> dict:
     def bare():
         return time_bare_loop(mujoco, m, d, state, n_steps)
 
-    wall = {"swmr python": [], "swmr compiled": [], "model C": []}
+    wall = {"swmr python": [], "swmr compiled": [], "swmr compiled, no estimate": [], "model C": []}
 
-    def swmr_row(engine):
-        us, info = cpu_per_step(lambda sc: simulate(sc, robot=robot, engine=engine, initial_state=(q0, v0)), scenario)
-        ran[f"swmr {engine}"] = info["engine"] + (f" ({info['engine_note']})" if info.get("engine_note") else "")
-        wall[f"swmr {engine}"].append(info["us_per_step"])
+    def swmr_row(engine, estimate=True):
+        from swmr import step_size
+
+        name = f"swmr {engine}" + ("" if estimate else ", no estimate")
+        every = step_size.ERROR_ESTIMATE_EVERY
+        step_size.ERROR_ESTIMATE_EVERY = every if estimate else 0  # the run's step alone, as MuJoCo's
+        try:
+            us, info = cpu_per_step(lambda sc: simulate(sc, robot=robot, engine=engine, initial_state=(q0, v0)),
+                                    scenario)
+        finally:
+            step_size.ERROR_ESTIMATE_EVERY = every
+        ran[name] = info["engine"] + (f" ({info['engine_note']})" if info.get("engine_note") else "")
+        wall[name].append(info["us_per_step"])
         return us
 
     def model_c_row():
@@ -133,6 +144,7 @@ def main(argv=None) -> dict:
         return us
 
     timed = {"swmr python": lambda: swmr_row("python"), "swmr compiled": lambda: swmr_row("compiled"),
+             "swmr compiled, no estimate": lambda: swmr_row("compiled", estimate=False),
              "model C": model_c_row, "MuJoCo bare, rollout": lambda: time_bare_rollout(mujoco, m, d, state, n_steps)}
     for _ in range(args.rounds):
         before = bare()
@@ -155,7 +167,9 @@ def main(argv=None) -> dict:
     for k, v in med.items():
         w = f"{statistics.median(wall[k]):>14.1f}" if k in wall else f"{'':>14}"
         print(f"{k:<28}{v:>10.1f}{ratio[k]:>12.1f}x{ratio_median[k]:>9.1f}x{v / med['model C']:>10.2f}x{w}   {ran[k]}")
-    print("\nTarget (issue 13): swmr's step <= 3x MuJoCo's bare step (Python loop) on the same model, same run.")
+    print("\nswmr's rows include its run loop (divergence checks) and, but for the 'no estimate' row, the error\n"
+          "estimate of every run (step doubling every 32nd step: swmr.step_size); MuJoCo's bare step has neither.\n"
+          "Target (issue 13): swmr's step <= 3x MuJoCo's bare step (Python loop) on the same model, same run.")
     out = {"clock": "process_time", "wall_us_per_step": wall, "duration": scenario.duration, "dt": h, "rounds": args.rounds, "median_us_per_step": med,
            "all_us_per_step": rows, "ran": ran,
            "ratios_to_bare_loop": ratio, "ratios_to_bare_loop_median_of_rounds": ratio_median,

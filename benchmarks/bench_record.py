@@ -48,16 +48,27 @@ def _per_sample(fn, samples):
     return (time.perf_counter() - t0) / len(samples) * 1e6
 
 
+def _reference_values(robot, q, v, a, contact, tire, heading_moment=0.0):
+    """The recorder's stability block as it was made before the fast row: the reference row as a
+    dictionary, its edge encoded as text, the recorder's own finiteness checks."""
+    tire = np.asarray(tire, dtype=float)
+    if not (np.isfinite(q).all() and np.isfinite(v).all() and np.isfinite(a).all() and np.isfinite(tire).all()):
+        return np.array([np.nan, np.nan, np.nan, 0.0, float(np.sum(tire > 0.0))])
+    row = measures.stability_row_reference(robot, q, v, a, contact, tire, external_moment=(0.0, 0.0, heading_moment))
+    code = encode_text("stab_edge", [row["stab_edge"]])[0]
+    return np.array([row["stab_fa"], row["stab_mhs"], row["stab_margin"], code, row["wheels_in_contact"]], dtype=float)
+
+
 def _reference_stability():
     """A context in which ``simulate``'s recorder makes its stability columns with the reference."""
 
     class _Swap:
         def __enter__(self):
-            self.old = sim.stability_row
-            sim.stability_row = measures.stability_row_reference
+            self.old = sim.stability_values
+            sim.stability_values = _reference_values
 
         def __exit__(self, *exc):
-            sim.stability_row = self.old
+            sim.stability_values = self.old
 
     return _Swap()
 

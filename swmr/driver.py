@@ -65,7 +65,7 @@ _LEFT = np.array([-1.0, 1.0, -1.0, 1.0])
 """Side of each wheel FR, FL, BR, BL: +1 left (y > 0 in the base frame), -1 right."""
 
 
-def _wrap(angle):
+def wrap_angle(angle):
     """Angle(s) wrapped to [-pi, pi) [rad]."""
     return (np.asarray(angle) + math.pi) % (2.0 * math.pi) - math.pi
 
@@ -580,4 +580,4 @@ class Driver:
         """Lateral error [m] (+ = left of the path) and heading error ``yaw - path heading``
         wrapped to [-pi, pi) [rad] of the point ``(x, y)`` [m] heading ``yaw`` [rad]."""
         _, lateral, heading = self.path.project(x, y)
-        return lateral, float(_wrap(yaw - heading))
+        return lateral, float(wrap_angle(yaw - heading))

@@ -115,14 +115,14 @@ class RobotDynamics:
         self.iv_arm = robot.arm_idx_v
         self.iv_free = np.sort(np.concatenate([np.arange(6), self.iv_s]))
         # internally the arm joints are kept in model order, as slices where possible (speed)
-        self._arm_order = np.argsort(self.iv_arm, kind="stable")
-        self._q_arm = _as_index(self.iq_arm[self._arm_order])
-        self._v_arm = _as_index(self.iv_arm[self._arm_order])
+        self.arm_order = np.argsort(self.iv_arm, kind="stable")  # public index of each arm joint in model order
+        self._q_arm = _as_index(self.iq_arm[self.arm_order])
+        self._v_arm = _as_index(self.iv_arm[self.arm_order])
         self._q_s = _as_index(self.iq_s)
         self._v_s = _as_index(self.iv_s)
         self._ix_ff = np.ix_(self.iv_free, self.iv_free)
-        self._ix_pf = np.ix_(self.iv_arm[self._arm_order], self.iv_free)
-        self._v_p = self._v_arm  # prescribed rates of the hybrid solve: the arms (and, with tires, more)
+        self._ix_pf = np.ix_(self.iv_arm[self.arm_order], self.iv_free)
+        self.iv_prescribed = self._v_arm  # prescribed rates of the hybrid solve: the arms (and, with tires, more)
         self.iv_balance = self.iv_free  # the accelerations that vanish at rest (static equilibrium)
         self.tire_traction = self.params.traction == "tire"
         self.traction = None
@@ -141,11 +141,11 @@ class RobotDynamics:
         self.k_t = self.params.tire.stiffness
         self.c_t = self.params.tire.damping
 
-        self._trajectories = [scenario.arm_trajectory(a.name) for a in self.params.arms]
-        if self._trajectories and all(tr.times == self._trajectories[0].times for tr in self._trajectories):
+        self.trajectories = [scenario.arm_trajectory(a.name) for a in self.params.arms]  # per arm, params order
+        if self.trajectories and all(tr.times == self.trajectories[0].times for tr in self.trajectories):
             # one trajectory over all arm joints, columns in model order: one call per time
-            positions = np.hstack([np.array(tr.positions) for tr in self._trajectories])[:, self._arm_order]
-            self._merged = QuinticTrajectory(self._trajectories[0].times, tuple(map(tuple, positions)))
+            positions = np.hstack([np.array(tr.positions) for tr in self.trajectories])[:, self.arm_order]
+            self._merged = QuinticTrajectory(self.trajectories[0].times, tuple(map(tuple, positions)))
         else:
             self._merged = None
         self._arm_cache: dict[float, tuple] = {}
@@ -181,9 +181,9 @@ class RobotDynamics:
         self.iv_spin = robot.spin_idx_v
         self.iv_steer = robot.steer_idx_v
         self.iq_steer = robot.steer_idx_q
-        self._steer_wheels = np.array([WHEEL_NAMES.index(w) for w in self.params.steered_wheels], dtype=int)
+        self.steer_wheels = np.array([WHEEL_NAMES.index(w) for w in self.params.steered_wheels], dtype=int)  # indices
         drive = self.params.drive
-        self._servo = (drive.steer_frequency**2, 2.0 * drive.steer_damping * drive.steer_frequency)
+        self.servo_gains = (drive.steer_frequency**2, 2.0 * drive.steer_damping * drive.steer_frequency)  # wn^2, 2 zeta wn
         self.command = DriveCommand(
             wheel_torque=np.zeros(4), steer_angle=0.0, steer_angles=np.zeros(4), locked=False
         )
@@ -195,11 +195,11 @@ class RobotDynamics:
         """Free and prescribed rates of the hybrid solve with tire traction: the arms (when
         prescribed or computed-torque), the steer joints and, once locked, the spin joints are
         prescribed; the base, suspensions and (rolling) spin joints are free."""
-        prescribed = [np.asarray(self.iv_arm[self._arm_order], dtype=int), self.iv_steer]
+        prescribed = [np.asarray(self.iv_arm[self.arm_order], dtype=int), self.iv_steer]
         if self.locked:
             prescribed.append(self.iv_spin)
         p = np.concatenate(prescribed).astype(int)
-        self._v_p = p
+        self.iv_prescribed = p
         self.iv_free = np.setdiff1d(np.arange(self.model.nv), p)
         self._ix_ff = np.ix_(self.iv_free, self.iv_free)
         self._ix_pf = np.ix_(p, self.iv_free)
@@ -241,12 +241,12 @@ class RobotDynamics:
         return tau, tires, susp
 
     def _tire_prescribed(self, t, q, v):
-        """Accelerations of the prescribed rates (``self._v_p`` order): arms, steer servos, locked spins."""
+        """Accelerations of the prescribed rates (``self.iv_prescribed`` order): arms, steer servos, locked spins."""
         qa, va, aa = self._arm_reference_model_order(t)
         if not self.prescribed and len(self.iv_arm):  # computed torque: the law's accelerations, exactly
             aa = aa + TRACKING_KD * (va - v[self._v_arm]) + TRACKING_KP * (qa - q[self._q_arm])
-        wn2, two_zeta_wn = self._servo
-        target = self.command.steer_angles[self._steer_wheels]
+        wn2, two_zeta_wn = self.servo_gains
+        target = self.command.steer_angles[self.steer_wheels]
         a_steer = wn2 * (target - q[self.iq_steer]) - two_zeta_wn * v[self.iv_steer]
         parts = [aa, a_steer]
         if self.locked:
@@ -264,11 +264,11 @@ class RobotDynamics:
         a, tau_p = self._hybrid(q, v, tau, self._tire_prescribed(t, q, v), torques=True)
         n_arm = len(self.iv_arm)
         public = np.empty(n_arm)
-        public[self._arm_order] = tau_p[:n_arm]
+        public[self.arm_order] = tau_p[:n_arm]
         ground = np.asarray(self.terrain.height(tires.centre[:, 0], tires.centre[:, 1]), dtype=float)
         steer, steer_torque = np.zeros(4), np.zeros(4)
-        steer[self._steer_wheels] = q[self.iq_steer]
-        steer_torque[self._steer_wheels] = tau_p[n_arm:n_arm + len(self._steer_wheels)]
+        steer[self.steer_wheels] = q[self.iq_steer]
+        steer_torque[self.steer_wheels] = tau_p[n_arm:n_arm + len(self.steer_wheels)]
         return Evaluation(a, public, tires.centre, ground, susp, tires.normal_force.copy(), (0.0, 0.0, 0.0),
                           tires=tires, z=np.array(z, dtype=float), steer=steer, steer_torque=steer_torque)
 
@@ -297,14 +297,14 @@ class RobotDynamics:
         cached = self._arm_cache.get(t)
         if cached is not None:
             return cached
-        if not self._trajectories:
+        if not self.trajectories:
             z = np.zeros(0)
             out = (z, z, z)
         elif self._merged is not None:
             out = self._merged(t)
         else:
-            parts = [traj(t) for traj in self._trajectories]
-            out = tuple(np.concatenate([p[k] for p in parts])[self._arm_order] for k in range(3))
+            parts = [traj(t) for traj in self.trajectories]
+            out = tuple(np.concatenate([p[k] for p in parts])[self.arm_order] for k in range(3))
         if len(self._arm_cache) > 8:
             self._arm_cache.clear()
         self._arm_cache[t] = out
@@ -316,7 +316,7 @@ class RobotDynamics:
         result = []
         for x in out:
             y = np.empty_like(x)
-            y[self._arm_order] = x
+            y[self.arm_order] = x
             result.append(y)
         return tuple(result)
 
@@ -450,7 +450,7 @@ class RobotDynamics:
             tau[self._v_arm] = tau_arm
             a = pin.aba(self.model, self.data, q, v, tau, self.fext)
         public = np.empty_like(tau_arm)
-        public[self._arm_order] = tau_arm
+        public[self.arm_order] = tau_arm
         return Evaluation(a, public, centre, ground, susp, tire, drive)
 
     def _computed_torque(self, q, v, tau, qa, va, aa):
@@ -463,7 +463,7 @@ class RobotDynamics:
         then with tire traction the steer joints and locked spins) for prescribed accelerations ``a_arm``."""
         model, data = self.model, self.data
         a = np.zeros(model.nv)
-        a[self._v_p] = a_arm
+        a[self.iv_prescribed] = a_arm
         b = pin.rnea(model, data, q, v, a, self.fext)
         M = pin.crba(model, data, q)  # the binding returns the full symmetric matrix
         f = self.iv_free
@@ -473,7 +473,7 @@ class RobotDynamics:
         a[f] = a_f
         if not torques:
             return a, None
-        return a, b[self._v_p] + M[self._ix_pf] @ a_f
+        return a, b[self.iv_prescribed] + M[self._ix_pf] @ a_f
 
     # --- joint wrenches ---------------------------------------------------------------------------
 

@@ -88,7 +88,7 @@ def _power_terms(dyn, t, q, v, z):
     spin = v[dyn.iv_spin]
     arm_rates = v[robot.arm_idx_v]
     steer_rates = np.zeros(4)
-    steer_rates[dyn._steer_wheels] = v[dyn.iv_steer]
+    steer_rates[dyn.steer_wheels] = v[dyn.iv_steer]
     actuators = float(dyn.command.wheel_torque @ spin) + float(ev.tau_arm @ arm_rates) + float(ev.steer_torque @ steer_rates)
     # tire radial damping: the normal force minus its spring part, against the penetration rate
     radial_loss = float((tires.normal_force - tire_spring) @ tires.penetration_rate)

@@ -33,6 +33,15 @@ def _error_line(est: dict | None) -> list[str]:
              f"{est['attitude_rad']:.2g} rad")]
 
 
+def _engine_text(summary: dict) -> str:
+    """Which engine ran (swmr.simulate's ``engine``), why not the compiled one, what its kernels' first use cost."""
+    engine = summary.get("engine", "python")
+    if summary.get("engine_note"):
+        return f"{engine} engine ({summary['engine_note']})"
+    compiled = summary.get("compile_seconds") or 0.0
+    return f"{engine} engine" + (f" (its kernels' first use {compiled:.1f} s, not counted)" if compiled > 0.05 else "")
+
+
 def summary_text(summary: dict, arm_names, out_dir: Path) -> str:
     """The one-screen summary of a run: facts, channel table, plausibility warnings, folder."""
     ch = summary["channels"]
@@ -40,7 +49,7 @@ def summary_text(summary: dict, arm_names, out_dir: Path) -> str:
         f"scenario {summary['scenario']}: {summary['duration']:.2f} s simulated in {summary['steps']} steps of "
         f"{1e3 * summary['dt']:.3g} ms",
         f"wall time {summary['wall_time']:.2f} s, {summary['us_per_step']:.0f} us/step, "
-        f"real-time factor {summary['real_time_factor']:.1f}",
+        f"real-time factor {summary['real_time_factor']:.1f}, {_engine_text(summary)}",
         *_error_line(summary.get("error_estimate")),
         "",
         f"{'channel':<22}{'min':>12}{'max':>12}{'rms':>12}",

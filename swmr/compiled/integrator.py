@@ -35,7 +35,7 @@ def unsupported(dyn: RobotDynamics) -> str | None:
         return "the model has joints that are neither the base's, a suspension's nor an arm's"
     if type(dyn.speed) is not SpeedProfile:
         return "the speed profile is not a swmr.maneuver.SpeedProfile"
-    if any(type(tr) is not QuinticTrajectory for tr in dyn._trajectories):
+    if any(type(tr) is not QuinticTrajectory for tr in dyn.trajectories):
         return "an arm trajectory is not a swmr.maneuver.QuinticTrajectory"
     return None
 
@@ -56,9 +56,9 @@ def _pack(dyn: RobotDynamics):
 
     # the prescribed joints in model order: (trajectory, column) of each
     columns = []
-    for arm, traj in zip(params.arms, dyn._trajectories):
+    for arm, traj in zip(params.arms, dyn.trajectories):
         columns += [(traj, c) for c in range(arm.n_joints)]
-    columns = [columns[i] for i in dyn._arm_order]
+    columns = [columns[i] for i in dyn.arm_order]
     ref_t, ref_p, ref_off, ref_n = pack_trajectories(columns)
     speed = dyn.speed
     pieces = {"speed": np.concatenate((speed.times, speed.speeds)), "ref_t": ref_t, "ref_p": ref_p,
@@ -68,8 +68,8 @@ def _pack(dyn: RobotDynamics):
         offsets[name], at = at, at + arr.size
     tab = np.concatenate([np.asarray(a, dtype=float) for a in pieces.values()])
 
-    iv_p = np.asarray(dyn.iv_arm[dyn._arm_order], dtype=np.int64)
-    iq_p = np.asarray(dyn.iq_arm[dyn._arm_order], dtype=np.int64)
+    iv_p = np.asarray(dyn.iv_arm[dyn.arm_order], dtype=np.int64)
+    iq_p = np.asarray(dyn.iq_arm[dyn.arm_order], dtype=np.int64)
     free = np.asarray(dyn.iv_free, dtype=np.int64)
     arrays = [free, iv_p, iq_p, ref_off, ref_n]
     ip = np.zeros(K.IP_ARRAYS + sum(a.size for a in arrays), dtype=np.int64)
@@ -162,7 +162,7 @@ class CompiledIntegrator:
         out, dyn = self.out, self.dyn
         n_p = int(self.ip[K.IP_NP])
         public = np.empty(n_p)
-        public[dyn._arm_order] = self.W[K.TAUP, :n_p]
+        public[dyn.arm_order] = self.W[K.TAUP, :n_p]
         return Evaluation(
             self.W[K.ACC].copy(), public, out[K.OUT_CENTRE:K.OUT_CENTRE + 12].reshape(4, 3).copy(),
             out[K.OUT_GROUND:K.OUT_GROUND + 4].copy(), out[K.OUT_SUSP:K.OUT_SUSP + 4].copy(),

@@ -37,7 +37,7 @@ from swmr.compiled.lie import tangent_series
 from swmr.compiled.reference import pack_trajectories, quintic, speed_reference
 from swmr.compiled.terrain import pack_terrain
 from swmr.compiled.warm import warm_up
-from swmr.driver import DriveCommand, Driver, DriverInputs, _wrap
+from swmr.driver import DriveCommand, Driver, DriverInputs, wrap_angle
 from swmr.dynamics import TRACKING_KD, TRACKING_KP, Evaluation, RobotDynamics
 from swmr.errors import ParameterError
 from swmr.maneuver import QuinticTrajectory
@@ -266,7 +266,7 @@ def unsupported(dyn: RobotDynamics) -> str | None:
     if T.pack_chain(dyn.robot) is None:
         return ("a wheel's joint chain is not a free-flyer base followed by axis-aligned revolute, continuous "
                 "and prismatic joints")
-    if any(type(tr) is not QuinticTrajectory for tr in dyn._trajectories):
+    if any(type(tr) is not QuinticTrajectory for tr in dyn.trajectories):
         return "an arm trajectory is not a swmr.maneuver.QuinticTrajectory"
     return None
 
@@ -308,9 +308,9 @@ class CompiledTireIntegrator:
         dyn, params, packed = self.dyn, self.dyn.params, self._terrain
         chain_f = self._reference.chain[1]
         columns = []  # the prescribed arm joints in model order: (trajectory, column)
-        for arm, traj in zip(params.arms, dyn._trajectories):
+        for arm, traj in zip(params.arms, dyn.trajectories):
             columns += [(traj, c) for c in range(arm.n_joints)]
-        columns = [columns[i] for i in dyn._arm_order]
+        columns = [columns[i] for i in dyn.arm_order]
         ref_t, ref_p, ref_off, ref_n = pack_trajectories(columns)
         floats = [chain_f, packed.p, packed.gx, packed.gy, ref_t, ref_p]
         at = np.cumsum([TF_CHAIN] + [a.size for a in floats])
@@ -318,7 +318,7 @@ class CompiledTireIntegrator:
         tf[TF_TIRE:TF_TIRE + 15] = T.pack_tire(params)
         tf[TF_PRELOAD:TF_PRELOAD + 4] = dyn.preload
         tf[TF_KS], tf[TF_CS], tf[TF_STROKE], tf[TF_KB] = dyn.k_s, dyn.c_s, dyn.stroke, dyn.k_b
-        tf[TF_WN2], tf[TF_2ZW] = dyn._servo
+        tf[TF_WN2], tf[TF_2ZW] = dyn.servo_gains
         tf[TF_KP], tf[TF_KD] = TRACKING_KP, TRACKING_KD
         for arr, o in zip(floats, at):
             tf[o:o + arr.size] = arr
@@ -332,8 +332,8 @@ class CompiledTireIntegrator:
         dyn, packed, at = self.dyn, self._terrain, self._float_offsets
         self._locked = dyn.locked
         free = np.asarray(dyn.iv_free, dtype=np.int64)
-        pres = np.asarray(dyn._v_p, dtype=np.int64)  # arms (model order), steer joints, locked spins
-        arm_q = np.asarray(dyn.iq_arm[dyn._arm_order], dtype=np.int64)
+        pres = np.asarray(dyn.iv_prescribed, dtype=np.int64)  # arms (model order), steer joints, locked spins
+        arm_q = np.asarray(dyn.iq_arm[dyn.arm_order], dtype=np.int64)
         ref_off, ref_n = self._ints
         lists = [self._reference.chain[0], free, pres, arm_q, ref_off, ref_n]
         offsets = np.cumsum([TI_CHAIN] + [a.size for a in lists])
@@ -352,7 +352,7 @@ class CompiledTireIntegrator:
         ti[TI_V_S:TI_V_S + 4], ti[TI_Q_S:TI_Q_S + 4] = dyn.iv_s, dyn.iq_s
         ti[TI_V_SPIN:TI_V_SPIN + 4] = dyn.iv_spin
         ti[TI_V_STEER:TI_V_STEER + n], ti[TI_Q_STEER:TI_Q_STEER + n] = dyn.iv_steer, dyn.iq_steer
-        ti[TI_W_STEER:TI_W_STEER + n] = dyn._steer_wheels
+        ti[TI_W_STEER:TI_W_STEER + n] = dyn.steer_wheels
         self.ti = ti
 
     def describe(self) -> dict:
@@ -402,11 +402,11 @@ class CompiledTireIntegrator:
         n_arm, n_steer = len(dyn.iv_arm), len(dyn.iv_steer)
         taup = self.W[TAUP]
         public = np.empty(n_arm)
-        public[dyn._arm_order] = taup[:n_arm]
+        public[dyn.arm_order] = taup[:n_arm]
         ground = np.asarray(dyn.terrain.height(tires.centre[:, 0], tires.centre[:, 1]), dtype=float)
         steer, steer_torque = np.zeros(4), np.zeros(4)
-        steer[dyn._steer_wheels] = q[dyn.iq_steer]
-        steer_torque[dyn._steer_wheels] = taup[n_arm:n_arm + n_steer]
+        steer[dyn.steer_wheels] = q[dyn.iq_steer]
+        steer_torque[dyn.steer_wheels] = taup[n_arm:n_arm + n_steer]
         return Evaluation(self.W[ACC].copy(), public, tires.centre, ground, self.out[OUT_SUSP:OUT_SUSP + 4].copy(),
                           tires.normal_force.copy(), (0.0, 0.0, 0.0), tires=tires, z=z.copy(), steer=steer,
                           steer_torque=steer_torque)
@@ -620,7 +620,7 @@ class CompiledDriver(Driver):
         """:meth:`swmr.driver.Driver.path_errors`: lateral error [m] (+ = left of the path) and heading
         error ``yaw - path heading`` wrapped to [-pi, pi) [rad]."""
         lateral, heading = path_errors_kernel(self._dtab, self._dint, float(x), float(y))
-        return lateral, float(_wrap(yaw - heading))
+        return lateral, float(wrap_angle(yaw - heading))
 
     def advance(self, h: float, inputs) -> None:
         """:meth:`swmr.driver.Driver.advance` (the PI integral over the step, anti-windup)."""

@@ -418,7 +418,7 @@ class MujocoRobot:
         self.radius = params.wheel.radius
         self.terrain = scenario.terrain
         self.speed = scenario.maneuver.speed
-        self._trajectories = [scenario.arm_trajectory(a.name) for a in params.arms]
+        self.trajectories = [scenario.arm_trajectory(a.name) for a in params.arms]
         self.preload, yaw_inertia = self._home_properties()
         self.keeper = CourseKeeper(scenario.maneuver.keeper, float(np.sum(m.body_mass)), yaw_inertia)
         self._M = np.zeros((m.nv, m.nv))
@@ -456,10 +456,10 @@ class MujocoRobot:
 
     def arm_reference(self, t: float):
         """Arm joint values, rates, accelerations at ``t`` [s], joints of all arms in order."""
-        if not self._trajectories:
+        if not self.trajectories:
             z = np.zeros(0)
             return z, z, z
-        parts = [traj(t) for traj in self._trajectories]
+        parts = [traj(t) for traj in self.trajectories]
         return tuple(np.concatenate([p[k] for p in parts]) for k in range(3))
 
     # --- callbacks ----------------------------------------------------------------------------
