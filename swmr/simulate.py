@@ -128,6 +128,13 @@ def tire_modes(params: RobotParams) -> dict[str, float]:
     }
 
 
+def state_ok(q: np.ndarray, v: np.ndarray, z=None) -> bool:
+    """Whether a state is finite with velocities below :data:`RUNAWAY_SPEED` (one cheap test per
+    step: NaN fails the comparisons; :func:`_first_bad` names what failed)."""
+    ok = -RUNAWAY_SPEED < v.min() and v.max() < RUNAWAY_SPEED and math.isfinite(q.sum())
+    return ok and (z is None or math.isfinite(z.sum()))
+
+
 class Integrator:
     """RK4 (Munthe-Kaas) stepping of a :class:`RobotDynamics`."""
 
@@ -142,6 +149,11 @@ class Integrator:
         """What ``result.info`` records of the engine: ``{"engine": "python"}`` (plus, from a
         compiled integrator that fell back to this one, why)."""
         return {"engine": self.engine}
+
+    @staticmethod
+    def step_ok(q_new: np.ndarray, v_new: np.ndarray, z_new=None) -> bool:
+        """:func:`state_ok` of a step's new state."""
+        return state_ok(q_new, v_new, z_new)
 
     def evaluate(self, t: float, q: np.ndarray, v: np.ndarray, z=None) -> Evaluation:
         """Everything at (t, q, v) and slip states ``z`` (None: paper traction), for a sample."""
@@ -576,9 +588,7 @@ def _run(scenario, dyn, integ, q, v, progress, sink, stop: StopRequest) -> Resul
             else:
                 q_new, v_new = integ.step(t, q, v, h, a1)
             # one cheap test per step (NaN fails the comparison); the names only when it fails
-            ok = -RUNAWAY_SPEED < v_new.min() and v_new.max() < RUNAWAY_SPEED and math.isfinite(q_new.sum())
-            if tires:
-                ok = ok and math.isfinite(z_new.sum())
+            ok = integ.step_ok(q_new, v_new, z_new if tires else None)
             bad = None if ok else _first_bad(dyn, q_new, v_new, z_new if tires else None)
             if bad is not None:
                 partial = rec.result(scenario, info(k, "diverged"))

@@ -261,3 +261,21 @@ def test_the_first_run_of_a_process_may_start_off_the_home_position(monkeypatch,
         runs[engine] = simulate(sc, duration=0.1, dt=0.0025, engine=engine, initial_state=(q, v))
     assert runs["compiled"].info["engine"] == "compiled" and runs["compiled"].info["compile_seconds"] > 0.0
     _close("q", runs["compiled"].q, runs["python"].q, 1e-12)
+
+
+def test_a_runaway_state_diverges_at_the_same_step_with_the_same_message():
+    """The compiled step's own divergence test (its increment finite, velocities below
+    swmr.simulate.RUNAWAY_SPEED) stops the run where the Python path's stops, naming the same entry."""
+    sc = Scenario.paper().replace(terrain=Flat())
+    dyn = RobotDynamics(build_robot(sc.robot), sc)
+    q, v = static_equilibrium(dyn, 0.0)
+    v = v.copy()
+    v[dyn.iv_s[0]] = 5e3  # a suspension far past the runaway speed: the first step ends beyond it
+    errors = {}
+    for engine in ("python", "compiled"):
+        with pytest.raises(SimulationDiverged) as info:
+            simulate(sc, duration=0.5, engine=engine, initial_state=(q, v))
+        errors[engine] = info.value
+    got, want = errors["compiled"], errors["python"]
+    assert got.time == want.time and got.channel.split(" = ")[0] == want.channel.split(" = ")[0]  # same step, entry
+    assert float(got.channel.split(" = ")[1]) == pytest.approx(float(want.channel.split(" = ")[1]), rel=1e-12)

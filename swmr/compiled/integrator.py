@@ -169,6 +169,12 @@ class CompiledIntegrator:
             out[K.OUT_TIRE:K.OUT_TIRE + 4].copy(), tuple(float(x) for x in out[K.OUT_DRIVE:K.OUT_DRIVE + 3]),
         )
 
+    def step_ok(self, q_new: np.ndarray, v_new: np.ndarray, z_new=None) -> bool:
+        """Whether the state of the last :meth:`step` (``q_new``, ``v_new``, which it returned) is
+        finite with velocities below :data:`swmr.simulate.RUNAWAY_SPEED`: the kernel's test of its
+        increment and velocities (``q`` finite and a finite increment give a finite ``q_new``)."""
+        return self.out[K.OUT_STEP_OK] == 1.0
+
     def step(self, t: float, q: np.ndarray, v: np.ndarray, h: float, a1: np.ndarray, z=None, dz1=None):
         """One step of length ``h`` [s] from (q, v) at ``t``; ``a1`` = the rates at (t, q, v).
         Returns ``(q, v)``."""

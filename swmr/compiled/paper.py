@@ -28,6 +28,7 @@ import numba
 from swmr.compiled.lie import tangent_series
 from swmr.compiled.reference import course_keeper, quintic, speed_reference
 from swmr.compiled.terrain import friction_at, height_slope
+from swmr.simulate import RUNAWAY_SPEED
 
 # rows of the work array W (each of length nv)
 XI, VS, KSUM, ASUM, ACC, TAU, TAUP, RHS, V0, QREF, VREF, AREF = range(12)
@@ -49,7 +50,8 @@ N_FP = 34
 # layout of the output array: what a sample records of the force laws
 OUT_CENTRE, OUT_GROUND, OUT_SUSP, OUT_TIRE, OUT_DRIVE, OUT_BAD = 0, 12, 16, 20, 24, 27
 OUT_REL, OUT_LEVER = 30, 42  # scratch: wheel centres in the base frame (4 x 3), tire levers (4)
-N_OUT = 46
+OUT_STEP_OK = 46  # after a step: 1.0 if its increment is finite and its velocities below RUNAWAY_SPEED
+N_OUT = 47
 
 OK, TERRAIN_OUT, NOT_POSITIVE, NEED_TANGENT = 0, 1, 2, 3
 """Kernel status codes: done, a query off the terrain (the point in ``out[OUT_BAD:]``), the free
@@ -366,4 +368,10 @@ def stage(s, t0, h, q0, qs, M, nle, J, given, W, out, fp, ip, tab, gz, gmu):
         _prepare(t_end, h, q0, v0, k, acc, W, ip, tab)
     else:
         _prepare(t_end, h / 6.0, q0, v0, ksum, asum, W, ip, tab)
+        ok = 1.0
+        xi, vs = W[XI], W[VS]
+        for j in range(nv):  # the run's divergence test, here where the numbers are (NaN fails it)
+            if not (math.isfinite(xi[j]) and -RUNAWAY_SPEED < vs[j] < RUNAWAY_SPEED):
+                ok = 0.0
+        out[OUT_STEP_OK] = ok
     return OK

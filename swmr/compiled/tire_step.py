@@ -411,6 +411,13 @@ class CompiledTireIntegrator:
                           tires.normal_force.copy(), (0.0, 0.0, 0.0), tires=tires, z=z.copy(), steer=steer,
                           steer_torque=steer_torque)
 
+    @staticmethod
+    def step_ok(q_new: np.ndarray, v_new: np.ndarray, z_new=None) -> bool:
+        """:func:`swmr.simulate.state_ok` of a step's new state."""
+        from swmr.simulate import state_ok
+
+        return state_ok(q_new, v_new, z_new)
+
     def step(self, t: float, q: np.ndarray, v: np.ndarray, h: float, a1: np.ndarray, z=None, dz1=None):
         """One step of length ``h`` [s] from (q, v, z) at ``t`` (rates ``a1``, ``dz1`` there).
         Returns ``(q, v, z)``."""
