@@ -31,6 +31,7 @@ from swmr.cli import (  # the modules (not shadowed)
     model_cmd,
     simulate_cmd,
     stability_cmd,
+    sweep_cmd,
     verify_cmd,
     view_cmd,
 )
@@ -101,3 +102,4 @@ def main(verbose: int, debug: bool) -> None:
 for command in (model_cmd.model_cmd, simulate_cmd.simulate_cmd, stability_cmd.stability_group, verify_cmd.verify_group,
                 view_cmd.view_cmd):
     main.add_command(command)
+main.add_command(sweep_cmd.sweep_group)

@@ -1,0 +1,688 @@
+"""Design studies: many runs of one scenario over a grid or a sample of its parameters.
+
+A sweep spec (TOML, see ``scenarios/sweeps/``)::
+
+    design = "grid"                # or "random", "lhs" (Latin hypercube, scipy.stats.qmc)
+    samples = 40                   # random / lhs: number of runs
+    seed = 1                       # random / lhs: the draw's seed
+    engine = "compiled"            # optional: swmr.simulate.simulate's engine
+
+    [base]
+    scenario = "../paper.toml"     # relative to the spec file
+    duration_s = 0.2               # overrides of the scenario document, by path
+
+    [[parameter]]
+    path = "robot.suspension.stiffness"
+    values = [3e5, 4.5e5, 6e5]     # grid; or low = ..., high = ... (random, lhs)
+
+A parameter path names a key of the *scenario TOML document* (units as in the file: ``_deg``,
+``_s``; SI elsewhere): ``robot.suspension.stiffness`` [N/m], ``duration_s``, ``dt_s``,
+``terrain.road_class``, ``terrain.left.rise``, ``keeper.speed_frequency``,
+``arms[0].positions_deg[1][2]``, ``maneuver.speed_m_s``; and ``speed`` (a constant forward speed
+[m/s]: ``[speed] times_s = [0], speeds_m_s = [v]``, or a standard manoeuvre's ``speed_m_s``).
+Setting ``terrain.kind`` (``maneuver.kind``) starts that table afresh. A path the document's
+schema does not have is refused by name before anything runs.
+
+Every run is keyed by ``run_id``: the first 16 hex digits of the SHA-256 of its resolved scenario
+document as canonical JSON (sorted keys, no spaces). The dataset ``DATASET/``:
+
+- ``spec.toml``: the spec as given;
+- ``runs/<run_id>.parquet``: one row per run, written complete or not at all (a temporary file
+  beside it, flushed, then ``os.replace``). Columns: ``run_id``, ``status`` (``ok``,
+  ``diverged``, ``physically_invalid``, ``stopped``, ``failed``), ``message``,
+  ``wall_time_s`` [s], ``param.<path>`` per swept parameter, ``metric.<name>`` per key of
+  :func:`swmr.metrics.run_metrics` (for a failed run, of its samples up to the failure; NaN
+  when there are none), ``swmr_version``, ``pinocchio_version``, ``numpy_version``, ``engine``.
+
+The run files are the record: a sweep started again on the same dataset runs only the run_ids
+that have no file (a killed sweep loses at most its runs in flight; a temporary file left by the
+kill is removed). The dataset is locked (:class:`swmr.result_files.FolderLock`) while a sweep
+writes it. A failed run (diverged, physically invalid, stopped, a refused step or value, any
+other exception in the worker) is a row with its status and message; it never stops the sweep.
+
+Where the runs go: by default worker processes on this machine
+(:class:`concurrent.futures.ProcessPoolExecutor`; measured faster than Dask's local cluster at
+this job size, ``benchmarks/bench_sweep.py``); ``workers=N`` starts a
+``distributed.LocalCluster`` of N worker processes; ``scheduler="tcp://host:port"`` uses an
+existing Dask cluster (its workers need swmr and the scenario's files at the same paths). The
+rows do not depend on which ran them (only ``wall_time_s`` does).
+
+Test hook: ``SWMR_TEST_SWEEP_DELAY`` (seconds, float) makes each run sleep that long in its
+worker, so that a test can kill a sweep in the middle. It has no other use.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+import math
+import os
+import re
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from swmr.errors import ParameterError
+
+DESIGNS = ("grid", "random", "lhs")
+STATUSES = ("ok", "diverged", "physically_invalid", "stopped", "failed")
+_SPEC_KEYS = {"base", "parameter", "design", "samples", "seed", "engine"}
+_PARAMETER_KEYS = {"path", "values", "low", "high"}
+_PATH = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[\d+\])*(\.[A-Za-z_][A-Za-z0-9_]*(\[\d+\])*)*$")
+_PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
+_VERSIONS = None
+
+
+# --- the spec -----------------------------------------------------------------------------------
+
+
+class Spec:
+    """A parsed sweep spec (see the module).
+
+    Attributes:
+        path: The spec file (None for a spec given as a dict).
+        text: The spec as given (TOML text), copied to ``DATASET/spec.toml``.
+        data: The parsed spec.
+        base_path: The base scenario file.
+        base: The base scenario document, with the ``[base]`` overrides.
+        parameters: ``[(path, values or (low, high))]``.
+        design, samples, seed, engine: As in the spec.
+    """
+
+    def __init__(self, data: dict, *, path: Path | None = None, text: str | None = None):
+        self.path = path
+        self.data = data
+        self.text = text if text is not None else _to_toml(data)
+        where = path.name if path is not None else "spec"
+        self.where = where
+        for key in data:
+            if key not in _SPEC_KEYS:
+                raise ParameterError(f"{where}: {key}", data[key], f"is not a key of a sweep spec; known: {sorted(_SPEC_KEYS)}")
+        base = data.get("base")
+        if not isinstance(base, dict) or not isinstance(base.get("scenario"), str):
+            raise ParameterError(f"{where}: base.scenario", None if not isinstance(base, dict) else base.get("scenario"),
+                                 "is required: the scenario file of the sweep (relative to the spec)")
+        folder = path.parent if path is not None else Path.cwd()
+        scenario = Path(base["scenario"])
+        self.base_path = (scenario if scenario.is_absolute() else folder / scenario).resolve()
+        if not self.base_path.is_file():
+            raise ParameterError(f"{where}: base.scenario", base["scenario"], f"names no file: {self.base_path} does not exist")
+        from swmr.scenario_file import read_toml
+
+        _, document = read_toml(self.base_path)
+        self.base = document
+        for key, value in _flatten({k: v for k, v in base.items() if k != "scenario"}):
+            self.base = set_path(self.base, key, value, where=f"{where}: base.{key}")
+
+        self.engine = data.get("engine")
+        if self.engine is not None:
+            from swmr.simulate import ENGINES
+
+            if self.engine not in ENGINES:
+                raise ParameterError(f"{where}: engine", self.engine, f"must be one of {list(ENGINES)}")
+        params = data.get("parameter", [])
+        if not isinstance(params, list) or not params or not all(isinstance(p, dict) for p in params):
+            raise ParameterError(f"{where}: parameter", params, "must be one or more [[parameter]] tables")
+        self.design = data.get("design", "grid")
+        if self.design not in DESIGNS:
+            raise ParameterError(f"{where}: design", self.design, f"must be one of {list(DESIGNS)}")
+        self.parameters: list[tuple[str, Any]] = []
+        seen = set()
+        for i, p in enumerate(params):
+            at = f"{where}: parameter[{i}]"
+            for key in p:
+                if key not in _PARAMETER_KEYS:
+                    raise ParameterError(f"{at}.{key}", p[key], f"is not a key of a parameter; known: {sorted(_PARAMETER_KEYS)}")
+            name = p.get("path")
+            if not isinstance(name, str):
+                raise ParameterError(f"{at}.path", name, "is required: the scenario key to vary, e.g. \"robot.suspension.stiffness\"")
+            if name in seen:
+                raise ParameterError(f"{at}.path", name, "is given twice")
+            seen.add(name)
+            check_path(self.base, name, where=f"{at}.path")
+            grid, ranged = "values" in p, "low" in p or "high" in p
+            if grid and ranged:
+                raise ParameterError(f"{at}", name, "gives both values (grid) and low/high (random, lhs): give one")
+            if self.design == "grid":
+                if not grid:
+                    raise ParameterError(f"{at}.values", None, "is required for design = \"grid\" (low/high are for random or lhs)")
+                values = p["values"]
+                if not isinstance(values, list) or not values:
+                    raise ParameterError(f"{at}.values", values, "must be a non-empty array")
+                if len({_canonical(v) for v in values}) != len(values):
+                    raise ParameterError(f"{at}.values", values, "holds the same value twice")
+                self.parameters.append((name, list(values)))
+            else:
+                if grid:
+                    raise ParameterError(f"{at}.values", p["values"], f"is for design = \"grid\"; design = {self.design!r} "
+                                         "draws each parameter between its low and high")
+                lo, hi = p.get("low"), p.get("high")
+                for key, v in (("low", lo), ("high", hi)):
+                    if not _finite(v):
+                        raise ParameterError(f"{at}.{key}", v, f"is required for design = {self.design!r}: a finite number")
+                if not lo < hi:
+                    raise ParameterError(f"{at}.high", hi, f"must be > low = {lo!r}")
+                self.parameters.append((name, (float(lo), float(hi))))
+        if self.design == "grid":
+            for key in ("samples", "seed"):
+                if key in data:
+                    raise ParameterError(f"{where}: {key}", data[key], "is for design = \"random\" or \"lhs\", not \"grid\"")
+            self.samples, self.seed = math.prod(len(v) for _, v in self.parameters), None
+        else:
+            self.samples, self.seed = data.get("samples"), data.get("seed", 0)
+            if isinstance(self.samples, bool) or not isinstance(self.samples, int) or self.samples < 1:
+                raise ParameterError(f"{where}: samples", self.samples, f"is required for design = {self.design!r}: an integer >= 1")
+            if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+                raise ParameterError(f"{where}: seed", self.seed, "must be an integer >= 0")
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "Spec":
+        """The spec of the TOML file ``path`` (checked as a scenario file is: size, UTF-8, TOML)."""
+        from swmr.scenario_file import read_toml
+
+        path = Path(path)
+        text, data = read_toml(path, "a sweep spec")
+        return cls(data, path=path, text=text)
+
+    def points(self) -> list[dict[str, Any]]:
+        """The design's points: ``[{path: value}]``, in the design's order (grid: the last
+        parameter fastest; random: numpy's ``default_rng(seed).uniform``; lhs:
+        ``scipy.stats.qmc.LatinHypercube(d, seed=seed)``, scaled to [low, high])."""
+        names = [n for n, _ in self.parameters]
+        if self.design == "grid":
+            return [dict(zip(names, combo)) for combo in itertools.product(*(v for _, v in self.parameters))]
+        import numpy as np
+
+        lo = np.array([r[0] for _, r in self.parameters])
+        hi = np.array([r[1] for _, r in self.parameters])
+        if self.design == "random":
+            unit = np.random.default_rng(self.seed).random((self.samples, len(names)))
+        else:
+            from scipy.stats import qmc
+
+            unit = qmc.LatinHypercube(d=len(names), seed=self.seed).random(self.samples)
+        x = lo + unit * (hi - lo)
+        return [{n: float(v) for n, v in zip(names, row)} for row in x]
+
+    def tasks(self) -> list[dict]:
+        """One task per distinct run: its run_id, resolved document and parameter values."""
+        tasks, seen = [], set()
+        for point in self.points():
+            doc = self.base
+            for name, value in point.items():
+                doc = set_path(doc, name, value, where=name)
+            rid = run_id(doc)
+            if rid in seen:  # two points giving the same scenario (a random draw would not)
+                continue
+            seen.add(rid)
+            tasks.append({"run_id": rid, "document": doc, "base_path": str(self.base_path), "params": point,
+                          "engine": self.engine})
+        return tasks
+
+
+def _finite(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _flatten(table: dict, prefix: str = "") -> list[tuple[str, Any]]:
+    """``{"a": {"b": 1}}`` -> ``[("a.b", 1)]``; a ``kind`` key first in its table."""
+    out = []
+    for key in sorted(table, key=lambda k: k != "kind"):
+        value, path = table[key], f"{prefix}{key}"
+        if isinstance(value, dict) and value:
+            out.extend(_flatten(value, path + "."))
+        else:
+            out.append((path, value))
+    return out
+
+
+def _to_toml(data: dict) -> str:
+    """A spec given as a dict, written down for ``spec.toml`` (as canonical JSON in a TOML comment
+    and string: the stdlib has no TOML writer; :func:`Spec.load` reads files, this is a record)."""
+    return "# spec given as a Python dict (canonical JSON)\nspec_json = " + json.dumps(_canonical(data)) + "\n"
+
+
+# --- parameter paths ------------------------------------------------------------------------------
+
+
+def _parts(path: str, where: str) -> list[str | int]:
+    if not isinstance(path, str) or not _PATH.match(path):
+        raise ParameterError(where, path, "is not a key path like robot.suspension.stiffness or arms[0].times_s")
+    out: list[str | int] = []
+    for name, index in _PART.findall(path):
+        out.append(name)
+        out.extend(int(i) for i in re.findall(r"\d+", index))
+    return out
+
+
+def _schema_keys(doc: dict, parts: list) -> set[str] | None:
+    """The keys allowed in the table at ``parts`` of a scenario document, or None where any
+    subtree is a leaf value (an array, a number)."""
+    import dataclasses
+
+    from swmr import scenario_file as sf
+    from swmr.forces import CourseKeeperParams
+    from swmr.params import ArmParams, RobotParams
+    from swmr.params_io import _SECTIONS
+
+    if not parts:
+        return set(sf._TOP)
+    head = parts[0]
+    if head == "robot":
+        if len(parts) == 1:
+            return {f.name for f in dataclasses.fields(RobotParams)} | {"urdf", "base_link", "base_locked", "urdf_wheels"}
+        if parts[1] in _SECTIONS and len(parts) == 2:
+            return {f.name for f in dataclasses.fields(_SECTIONS[parts[1]])}
+        if parts[1] == "arms" and len(parts) == 3:
+            return {f.name for f in dataclasses.fields(ArmParams)} | {"urdf", "root", "tip"}
+        return None
+    if head == "terrain" and len(parts) == 1:
+        kind = doc.get("terrain", {}).get("kind", "paper") if isinstance(doc.get("terrain"), dict) else "paper"
+        return set(sf._TERRAIN.get(kind, {"kind"}))
+    if head == "terrain" and len(parts) == 2 and parts[1] in ("left", "right"):
+        return set(sf._TRACK)
+    if head == "maneuver" and len(parts) == 1:
+        kind = doc.get("maneuver", {}).get("kind", "straight") if isinstance(doc.get("maneuver"), dict) else "straight"
+        return {"kind"} | set(sf._MANEUVER.get(kind, {}))
+    if head == "speed" and len(parts) == 1:
+        return {"times_s", "speeds_m_s", "start_x"}
+    if head == "keeper" and len(parts) == 1:
+        return {f.name for f in dataclasses.fields(CourseKeeperParams)}
+    if head == "arms" and len(parts) == 2:
+        return {"name", "times_s", "positions_deg", "positions"}
+    return None
+
+
+def check_path(doc: dict, path: str, *, where: str = "path") -> list:
+    """The parts of ``path`` if it names a key of the scenario document ``doc`` (see the module),
+    else :class:`ParameterError` naming it and the keys known there."""
+    parts = _parts(path, where)
+    if parts == ["speed"]:
+        return parts
+    node: Any = doc
+    for k, part in enumerate(parts):
+        if isinstance(part, int):
+            if not isinstance(node, list) or part >= len(node):
+                have = f"{len(node)} elements" if isinstance(node, list) else "no array"
+                raise ParameterError(where, path, f"indexes {_join(parts[:k])} at [{part}], which has {have} "
+                                     f"in the base scenario")
+            node = node[part]
+            continue
+        keys = _schema_keys(doc, parts[:k])
+        if keys is not None and part not in keys:
+            raise ParameterError(where, path, f"names no key of the scenario: {part!r} is not one of "
+                                 f"{_join(parts[:k]) or 'the top level'}'s keys {sorted(keys)}")
+        node = node.get(part) if isinstance(node, dict) else None
+    return parts
+
+
+def _join(parts: list) -> str:
+    out = ""
+    for p in parts:
+        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else p)
+    return out
+
+
+def set_path(doc: dict, path: str, value: Any, *, where: str = "path") -> dict:
+    """A copy of the scenario document ``doc`` with ``path`` set to ``value`` (``speed``: a constant
+    speed [m/s]; ``terrain.kind`` / ``maneuver.kind``: that table started afresh)."""
+    parts = check_path(doc, path, where=where)
+    doc = copy.deepcopy(doc)
+    value = value.item() if hasattr(value, "item") else value  # numpy scalar -> Python
+    if parts == ["speed"]:
+        maneuver = doc.get("maneuver")
+        if isinstance(maneuver, dict) and maneuver.get("kind", "straight") != "straight":
+            from swmr import scenario_file as sf
+
+            if "speed_m_s" not in sf._MANEUVER[maneuver["kind"]]:
+                raise ParameterError(where, path, f"is no single speed of [maneuver] kind = {maneuver['kind']!r}; "
+                                     "name its key, e.g. maneuver.v0_m_s")
+            maneuver["speed_m_s"] = value
+            return doc
+        table = doc.get("speed") if isinstance(doc.get("speed"), dict) else {}
+        doc["speed"] = {**{k: v for k, v in table.items() if k == "start_x"}, "times_s": [0.0], "speeds_m_s": [value]}
+        return doc
+    if parts[0] == "robot" and not isinstance(doc.get("robot"), dict):
+        if doc.get("robot", "paper") != "paper":
+            raise ParameterError(where, path, f"cannot set a field of robot = {doc['robot']!r}")
+        doc["robot"] = {}  # "paper": the paper's robot, with overrides
+    if len(parts) == 2 and parts[1] == "kind" and parts[0] in ("terrain", "maneuver"):
+        doc[parts[0]] = {"kind": value}
+        return doc
+    node = doc
+    for k, part in enumerate(parts[:-1]):
+        nxt = parts[k + 1]
+        if isinstance(part, int):
+            node = node[part]
+            continue
+        if part not in node or not isinstance(node[part], (dict, list)):
+            if isinstance(nxt, int):
+                raise ParameterError(where, path, f"indexes {_join(parts[:k + 1])}, which the base scenario does not give")
+            node[part] = {}
+        node = node[part]
+    node[parts[-1]] = value
+    return doc
+
+
+# --- run ids and rows -----------------------------------------------------------------------------
+
+
+def _canonical(obj: Any) -> Any:
+    """``obj`` with every number made a Python int/float and tuples lists (for JSON)."""
+    if isinstance(obj, dict):
+        return {str(k): _canonical(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_canonical(v) for v in obj]
+    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
+        return obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        raise ParameterError("scenario", obj, "holds a non-finite number")
+    if obj is None or isinstance(obj, (str, int, float, bool)):
+        return obj
+    return str(obj)  # a TOML date or time
+
+
+def canonical_json(document: dict) -> str:
+    """The canonical JSON of a scenario document: sorted keys, no spaces, floats as Python's
+    shortest round-trip ``repr``."""
+    return json.dumps(_canonical(document), sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=False)
+
+
+def run_id(document: dict) -> str:
+    """First 16 hex digits of the SHA-256 of the scenario document's :func:`canonical_json`."""
+    return hashlib.sha256(canonical_json(document).encode()).hexdigest()[:16]
+
+
+_LOAD_LOCK = threading.Lock()
+
+
+def scenario_from_document(document: dict, base_path: str | os.PathLike):
+    """The :class:`swmr.maneuver.Scenario` of a scenario document, read by
+    :func:`swmr.scenario_file.load_scenario` itself (its checks and its messages; relative files
+    relative to ``base_path``'s folder), as if the document were the file ``base_path``."""
+    from swmr import scenario_file as sf
+
+    base_path = Path(base_path)
+    with _LOAD_LOCK:  # load_scenario reads through sf.read_toml: give it the document instead
+        original = sf.read_toml
+        sf.read_toml = lambda path, what="a scenario file": ("", copy.deepcopy(document))
+        try:
+            return sf.load_scenario(base_path)
+        finally:
+            sf.read_toml = original
+
+
+def _versions() -> dict[str, str]:
+    global _VERSIONS
+    if _VERSIONS is None:
+        from swmr.result_files import versions
+
+        v = versions()
+        _VERSIONS = {"swmr_version": v["swmr"], "pinocchio_version": v["pinocchio"], "numpy_version": v["numpy"]}
+    return _VERSIONS
+
+
+def _metrics(result) -> dict[str, float]:
+    from swmr.metrics import run_metrics
+
+    return {f"metric.{k}": float(v) for k, v in run_metrics(result).items()}
+
+
+def _status(err: BaseException) -> str:
+    from swmr.errors import PhysicallyInvalid, SimulationDiverged
+
+    if isinstance(err, PhysicallyInvalid):
+        return "physically_invalid"
+    if isinstance(err, SimulationDiverged):
+        partial = getattr(err, "partial", None)
+        return "stopped" if partial is not None and partial.info.get("status") == "stopped" else "diverged"
+    return "failed"
+
+
+def execute(task: dict) -> dict:
+    """Run one task (of :meth:`Spec.tasks`) and return its row; never raises but for
+    ``KeyboardInterrupt`` (a failed run is a row with its status and message)."""
+    from swmr.errors import SwmrError
+
+    t0 = time.perf_counter()
+    delay = os.environ.get("SWMR_TEST_SWEEP_DELAY")
+    if delay:
+        time.sleep(float(delay))
+    row: dict[str, Any] = {"run_id": task["run_id"], "status": "ok", "message": ""}
+    row.update({f"param.{k}": v for k, v in task["params"].items()})
+    engine = task.get("engine")
+    result = None
+    try:
+        from swmr.simulate import simulate
+
+        scenario = scenario_from_document(task["document"], task["base_path"])
+        result = simulate(scenario, engine=engine)
+    except SwmrError as err:
+        row["status"], row["message"] = _status(err), " ".join(str(err).split())
+        result = getattr(err, "partial", None)
+    except Exception as err:  # noqa: BLE001 (any failure of one run is its row, never the sweep's end)
+        row["status"] = "failed"
+        row["message"] = " ".join(f"internal error: {type(err).__name__}: {err}".split())
+    metrics: dict[str, float] = {}
+    if result is not None and len(result):
+        try:
+            metrics = _metrics(result)
+        except Exception as err:  # noqa: BLE001 (metrics of a partial run may be undefined)
+            if row["status"] == "ok":
+                row["status"], row["message"] = "failed", f"metrics: {type(err).__name__}: {err}"
+    row.update(metrics)
+    row["wall_time_s"] = time.perf_counter() - t0
+    row.update(_versions())
+    info = result.info if result is not None else {}
+    row["engine"] = str(info.get("engine", engine or "compiled"))
+    return row
+
+
+# --- the dataset ----------------------------------------------------------------------------------
+
+
+def _write_row(runs: Path, row: dict) -> Path:
+    """``runs/<run_id>.parquet`` from ``row``, complete or not at all."""
+    import tempfile
+
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    path = runs / f"{row['run_id']}.parquet"
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=runs)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            os.fchmod(fh.fileno(), 0o644)
+            pq.write_table(pa.Table.from_pylist([row]), fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _done(runs: Path) -> set[str]:
+    return {p.stem for p in runs.glob("*.parquet") if not p.name.startswith(".")}
+
+
+def load_dataset(path: str | os.PathLike):
+    """The rows of the sweep dataset ``path``: a DataFrame, one row per run file, sorted by run_id
+    (temporary files ignored).
+
+    Raises:
+        ParameterError: If ``path`` is not a sweep dataset (no ``runs/`` folder).
+    """
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    runs = Path(path) / "runs"
+    if not runs.is_dir():
+        raise ParameterError("dataset", str(path), "is not a sweep dataset: it has no runs/ folder")
+    files = sorted(p for p in runs.glob("*.parquet") if not p.name.startswith("."))
+    if not files:
+        return pd.DataFrame(columns=["run_id", "status", "message"])
+    frames = [pq.read_table(f).to_pandas() for f in files]
+    df = pd.concat(frames, ignore_index=True)
+    return df.sort_values("run_id", kind="stable").reset_index(drop=True)
+
+
+def _prepare(out: Path, spec: Spec) -> None:
+    """Create the dataset folder, or check that it holds this spec's sweep."""
+    spec_file = out / "spec.toml"
+    if spec_file.exists():
+        from swmr.scenario_file import tomllib
+
+        old = tomllib.loads(spec_file.read_text(encoding="utf-8"))
+        new = tomllib.loads(spec.text)
+        if _canonical(old) != _canonical(new):
+            raise ParameterError("--out", str(out), "holds the dataset of another sweep spec (its spec.toml differs); "
+                                 "choose another --out")
+    elif out.exists() and any(out.iterdir()):
+        raise ParameterError("--out", str(out), "exists and is not a sweep dataset (no spec.toml); choose another --out")
+    from swmr.result_files import write_text_atomically
+
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    if not spec_file.exists():
+        write_text_atomically(spec_file, spec.text)
+
+
+def default_out(spec: Spec) -> Path:
+    """``sweeps/<spec name>`` beside the working directory, the dataset of a spec without ``--out``."""
+    stem = spec.path.stem if spec.path is not None else "sweep"
+    return Path("sweeps") / stem
+
+
+def run(spec, out: str | os.PathLike | None = None, workers: int | None = None, scheduler: str | None = None, *,
+        processes: int | None = None, progress: bool = False):
+    """Run the sweep ``spec`` (a :class:`Spec`, a spec file, or a dict) into the dataset ``out``
+    (default :func:`default_out`), only the runs it does not hold yet; returns
+    :func:`load_dataset` of it.
+
+    Args:
+        workers: Start a ``distributed.LocalCluster`` of this many worker processes (one thread each).
+        scheduler: The address of an existing Dask scheduler to run on (not with ``workers``).
+        processes: Local default only: worker processes (default: the CPUs, at most the runs);
+            1 runs here, one after the other.
+        progress: A tqdm bar on stderr: done, failed, remaining, ETA.
+
+    Raises:
+        ParameterError: A bad spec, naming the key; a dataset of another spec at ``out``.
+        ResultFileError: If another sweep is writing ``out``.
+    """
+    from swmr.result_files import FolderLock
+
+    if not isinstance(spec, Spec):
+        spec = Spec(spec) if isinstance(spec, dict) else Spec.load(spec)
+    if workers is not None and scheduler is not None:
+        raise ParameterError("workers", workers, "cannot be given with scheduler (the cluster has its own workers)")
+    for name, n in (("workers", workers), ("processes", processes)):
+        if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 1):
+            raise ParameterError(name, n, "must be an integer >= 1")
+    out = Path(out) if out is not None else default_out(spec)
+    tasks = spec.tasks()
+    _check_scenarios(spec, tasks)
+    with FolderLock(out):
+        _prepare(out, spec)
+        runs = out / "runs"
+        for stale in runs.glob(".*.tmp"):  # a kill's half-written row: the lock says no one writes it
+            stale.unlink(missing_ok=True)
+        done = _done(runs)
+        todo = [t for t in tasks if t["run_id"] not in done]
+        _run_tasks(todo, runs, total=len(tasks), done=len(done & {t["run_id"] for t in tasks}),
+                   workers=workers, scheduler=scheduler, processes=processes, progress=progress)
+    return load_dataset(out)
+
+
+def _check_scenarios(spec: Spec, tasks: list[dict]) -> None:
+    """Refuse, before running anything, a base scenario its loader refuses (a bad override). A
+    parameter value the loader refuses is that run's failed row, not the sweep's end."""
+    try:
+        scenario_from_document(spec.base, spec.base_path)
+    except ParameterError as err:
+        raise ParameterError(f"{spec.where}: base", str(spec.base_path), f"gives a scenario that cannot be read: {err}") from None
+
+
+def _run_tasks(todo, runs: Path, *, total: int, done: int, workers, scheduler, processes, progress) -> None:
+    from tqdm import tqdm
+
+    failed = 0
+    bar = tqdm(total=total, initial=done, unit="run", desc="sweep", file=sys.stderr, disable=not progress,
+               dynamic_ncols=True)
+
+    def record(row: dict) -> None:
+        nonlocal failed
+        _write_row(runs, row)
+        failed += row["status"] != "ok"
+        bar.update(1)
+        bar.set_postfix_str(f"done {bar.n}, failed {failed}, remaining {total - bar.n}")
+
+    def lost(task: dict, err: BaseException) -> dict:  # the worker itself died or could not answer
+        row = {"run_id": task["run_id"], "status": "failed",
+               "message": " ".join(f"worker lost: {type(err).__name__}: {err}".split()), "wall_time_s": float("nan")}
+        row.update({f"param.{k}": v for k, v in task["params"].items()})
+        row.update(_versions())
+        row["engine"] = str(task.get("engine") or "compiled")
+        return row
+
+    try:
+        if not todo:
+            return
+        if workers is not None or scheduler is not None:
+            _run_dask(todo, record, lost, workers=workers, scheduler=scheduler)
+            return
+        n = processes if processes is not None else max(1, min(os.cpu_count() or 1, len(todo)))
+        if n == 1:
+            for task in todo:
+                record(execute(task))
+            return
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        with ProcessPoolExecutor(max_workers=n) as pool:
+            futures = {pool.submit(execute, t): t for t in todo}
+            for fut in as_completed(futures):
+                try:
+                    row = fut.result()
+                except KeyboardInterrupt:
+                    raise
+                except BaseException as err:  # noqa: BLE001 (a worker killed by a signal: BrokenProcessPool)
+                    row = lost(futures[fut], err)
+                record(row)
+    finally:
+        bar.close()
+
+
+def _run_dask(todo, record, lost, *, workers, scheduler) -> None:
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise ParameterError("workers" if workers is not None else "scheduler", workers or scheduler,
+                             "needs Dask: pip install \"dask[distributed]\"") from None
+    cluster = None
+    try:
+        if scheduler is not None:
+            client = Client(scheduler)
+        else:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+            client = Client(cluster)
+        try:
+            futures = client.map(execute, todo, pure=False)
+            by_key = {f.key: t for f, t in zip(futures, todo)}
+            for fut in as_completed(futures):
+                try:
+                    row = fut.result()
+                except KeyboardInterrupt:
+                    raise
+                except BaseException as err:  # noqa: BLE001 (a worker lost: KilledWorker)
+                    row = lost(by_key[fut.key], err)
+                record(row)
+        finally:
+            client.close()
+    finally:
+        if cluster is not None:
+            cluster.close()
