@@ -79,11 +79,6 @@ import numpy as np
 from swmr.errors import ParameterError
 from swmr.params import WHEEL_NAMES
 
-METRIC_BLOCK = 2000
-"""Rows per block fed to :class:`MetricsAccumulator` by :func:`run_metrics`: the writer's block
-(:data:`swmr.result_writer.BLOCK`), so that both give the same numbers to the bit."""
-
-
 def _point(point) -> np.ndarray:
     if point is None:
         return np.zeros(3)
@@ -270,18 +265,19 @@ def run_metrics(result, *, point=None) -> dict[str, float]:
     Raises:
         ParameterError: If ``point`` is not 3 finite numbers, or the table lacks a data-contract column.
     """
-    from swmr.result_writer import float_table
+    from swmr import result_writer
 
     acc = MetricsAccumulator(result.params, point=point)
     columns = [str(c) for c in result.df.columns]
     missing = [c for c in (*(f"tire_force_{w}" for w in WHEEL_NAMES),) if c not in columns]
     if missing:
         raise ParameterError("result.df", missing, "are data-contract columns the metrics need")
-    table = float_table(result.df)
-    for i in range(0, len(result.t), METRIC_BLOCK):
-        rows = slice(i, i + METRIC_BLOCK)
+    table = result_writer.float_table(result.df)
+    block = result_writer.BLOCK  # the writer's blocks: summary.json's metrics are these to the bit
+    for i in range(0, len(result.t), block):
+        rows = slice(i, i + block)
         acc.update(result.t[rows], result.q[rows], result.v[rows], result.a[rows], columns, table[rows])
     return acc.values()
 
 
-__all__ = ["METRIC_BLOCK", "MetricsAccumulator", "run_metrics"]
+__all__ = ["MetricsAccumulator", "run_metrics"]

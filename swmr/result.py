@@ -25,6 +25,7 @@ import numpy as np
 import pandas as pd
 
 from swmr.errors import ResultFileError, SwmrError
+from swmr.metrics import run_metrics
 from swmr.params import WHEEL_NAMES, RobotParams
 from swmr.params_io import params_from_dict
 from swmr.result_files import VerifiedStream, verified_bytes, verified_files
@@ -151,6 +152,7 @@ class Result:
             **self.info,
             "channels": table_stats(self.df),
             **stability_stats(self.df),
+            "metrics": run_metrics(self) if len(self.t) else {},
         }
 
     def save(self, directory: str | Path, format: str = "csv", *, command=None, terrain=None) -> Path:
@@ -235,7 +237,7 @@ class Result:
         if summary.get("samples") != len(t):
             raise ResultFileError(d / "summary.json", f"samples = {summary.get('samples')!r}, state.npz has {len(t)}")
         info = {k: v for k, v in summary.items()
-                if k not in ("scenario", "duration", "samples", "channels", "stability")}
+                if k not in ("scenario", "duration", "samples", "channels", "stability", "metrics")}
         return cls(t, q, v, a, df, params, summary["scenario"], info)
 
 

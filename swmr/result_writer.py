@@ -34,6 +34,7 @@ import numpy as np
 import pandas as pd
 
 from swmr.errors import ParameterError, ResultFileError
+from swmr.metrics import MetricsAccumulator
 from swmr.params import RobotParams
 from swmr.params_io import params_to_dict
 from swmr.result_files import (
@@ -335,6 +336,7 @@ class ResultWriter:
         self._pending_rows = 0
         self.stats = ChannelStats()
         self.stability = StabilityStats()
+        self.metrics: MetricsAccumulator | None = None  # summary.json's "metrics" (swmr.metrics), from the first block
         self._plot: list[pd.DataFrame] = []
         self._plot_rows, self._stride, self._last_row = 0, 1, None
         self._extras: list[str] = []
@@ -476,6 +478,10 @@ class ResultWriter:
         keep = [k for k, c in enumerate(self.columns) if c != "t" and c not in TEXT_COLUMNS]
         self.stats.update(cols, table[:, keep])
         self.stability.update(self.columns, table)
+        self.metrics = self.metrics or MetricsAccumulator(self.params)
+        nq, nv = self._nq, self._nv
+        self.metrics.update(state[:, 0], state[:, 1:1 + nq], state[:, 1 + nq:1 + nq + nv], state[:, 1 + nq + nv:],
+                            self.columns, table)
         self._keep_for_plot(table)
         if not self.rows:
             self._t0 = float(state[0, 0])
@@ -583,7 +589,8 @@ class ResultWriter:
         if not self.rows and self.columns:
             channels = empty_channels(self.columns)
         return {"scenario": self.scenario_name, "duration": duration, "samples": int(self.rows), **info,
-                "channels": channels, **self.stability.section()}
+                "channels": channels, **self.stability.section(),
+                "metrics": self.metrics.values() if self.metrics is not None else {}}
 
     def _no_samples(self) -> None:
         if self.columns is None:  # checked outside _guarded: no fallback would do better
