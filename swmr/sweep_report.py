@@ -4,7 +4,7 @@ The dataset is the sweep's (``swmr.sweep``): one row per run with ``run_id``, ``
 ``param.<path>`` per swept parameter and ``metric.<name>`` per run metric (``swmr.metrics``).
 :func:`write_report` writes, beside ``report.md``:
 
-- ``heatmap_<metric>.png``: a metric over two swept parameters, e.g. the stability map (the
+- ``heatmap_<metric>_<x>_<y>.png`` (dots as dashes): a metric over two swept parameters, e.g. the stability map (the
   minimum tip-over margin over speed x road class). Where other parameters vary too, each cell
   aggregates the runs at that (x, y): by default the worst case (``min`` for a metric to maximize,
   such as a margin; ``max`` for one to minimize, such as a peak or an RMS), and the report says
@@ -49,9 +49,17 @@ METRIC = "metric."
 STATUSES = ("ok", "diverged", "physically_invalid", "stopped", "failed")
 """The statuses of a sweep row, in the order the report lists them."""
 
-MAXIMIZE_METRICS = frozenset({"min_stability_margin", "lowest_tire_load_N"})
+MAXIMIZE_METRICS = frozenset({"min_stability_margin", "lowest_tire_load_N", "min_wheels_in_contact"})
 """Metrics where larger is better (a margin, a load that must stay above zero); every other metric
 (peaks, RMS values, lift-off time, weighted accelerations) is better smaller."""
+
+
+def is_ranked(metric: str) -> bool:
+    """False for a metric that is no figure of merit: the time of an event (``*_t_s``, e.g.
+    ``min_stability_margin_t_s``) or a static load (``static_*``); the summary's best-run table
+    leaves them out (a Pareto front or a heat map still takes them when asked by name)."""
+    name = _strip(metric, METRIC)
+    return not (name.endswith("_t_s") or name.startswith("static_"))
 
 AGGREGATES = ("min", "max", "mean", "median")
 MAX_LEVELS = 12
@@ -381,8 +389,8 @@ def summary_tables(df: pd.DataFrame, params: list[str]) -> dict[str, pd.DataFram
 
     Returns:
         ``{"status": runs per status, "metrics": min / median / max / NaN count of each metric over
-        the ok runs, "best": the best ok run per metric (by :func:`default_sense`) with its
-        parameters}``.
+        the ok runs, "best": the best ok run per ranked metric (:func:`is_ranked`, by
+        :func:`default_sense`) with its parameters}``.
     """
     counts = df["status"].value_counts()
     statuses = list(STATUSES) + sorted(set(counts.index) - set(STATUSES))
@@ -393,13 +401,13 @@ def summary_tables(df: pd.DataFrame, params: list[str]) -> dict[str, pd.DataFram
     for column in [c for c in df.columns if c.startswith(METRIC)]:
         v = pd.to_numeric(ok[column], errors="coerce")
         finite = v[np.isfinite(v)]
-        sense = default_sense(column)
+        sense = default_sense(column) if is_ranked(column) else "-"
         metric_rows.append({"metric": _strip(column, METRIC), "sense": sense, "ok runs": len(v),
                             "NaN": int(len(v) - len(finite)),
                             "min": finite.min() if len(finite) else math.nan,
                             "median": finite.median() if len(finite) else math.nan,
                             "max": finite.max() if len(finite) else math.nan})
-        if len(finite):
+        if len(finite) and sense != "-":
             i = finite.idxmax() if sense == "max" else finite.idxmin()
             best_rows.append({"metric": _strip(column, METRIC), "sense": sense, "value": finite[i],
                               **{_strip(p, PARAM): ok.at[i, p] for p in params}, "run_id": ok.at[i, "run_id"]})
@@ -426,12 +434,15 @@ def _cell(v) -> str:
     return str(v).replace("|", "\\|").replace("\n", " ")
 
 
-def _as_heatmap(spec) -> HeatMap:
+def _as_heatmaps(spec) -> list[HeatMap]:
+    """One map (a HeatMap or ``(metric, x, y[, agg])``) or a list of them."""
     if isinstance(spec, HeatMap):
-        return spec
-    if isinstance(spec, (tuple, list)) and len(spec) in (3, 4):
-        return HeatMap(*spec)
-    raise ParameterError("heatmap", spec, "must be (metric, param_x, param_y[, agg]) or a HeatMap")
+        return [spec]
+    if isinstance(spec, (tuple, list)) and spec and all(isinstance(s, (HeatMap, tuple, list)) for s in spec):
+        return [m for s in spec for m in _as_heatmaps(s)]
+    if isinstance(spec, (tuple, list)) and len(spec) in (3, 4) and all(isinstance(s, (str, type(None))) for s in spec):
+        return [HeatMap(*spec)]
+    raise ParameterError("heatmap", spec, "must be (metric, param_x, param_y[, agg]), a HeatMap, or a list of them")
 
 
 def _as_pareto(spec) -> Pareto:
@@ -473,9 +484,9 @@ def write_report(dataset, out_dir=None, *, heatmap=None, pareto=None) -> Path:
         dataset: A sweep dataset directory, or its DataFrame (then ``out_dir`` is required).
         out_dir: Where to write ``report.md`` and its PNG figures (created if absent); None: the
             dataset directory.
-        heatmap: ``(metric, param_x, param_y)`` or ``(..., agg)`` or a :class:`HeatMap`; None: the
-            first stability metric present over the first two swept parameters (no map with fewer
-            than two parameters).
+        heatmap: ``(metric, param_x, param_y)`` or ``(..., agg)`` or a :class:`HeatMap`, or a list
+            of them; None: the first stability metric present over the first two swept parameters
+            (no map with fewer than two parameters).
         pareto: 2 or 3 metrics, each a name or ``(name, "min" | "max")``, a
             ``{"objectives": [...], "design": [paths]}`` dict, or a :class:`Pareto`; None:
             comfort ``aw_z`` (min), tire-load variation ``dlc_rms`` (min) and stability
@@ -494,10 +505,9 @@ def write_report(dataset, out_dir=None, *, heatmap=None, pareto=None) -> Path:
             raise ParameterError("out_dir", None, "is required when the dataset is a DataFrame")
         out_dir = directory
     out = Path(out_dir)
-    heat = _as_heatmap(heatmap) if heatmap is not None else default_heatmap(df, params)
+    heats = _as_heatmaps(heatmap) if heatmap is not None else [m for m in [default_heatmap(df, params)] if m]
     front = _as_pareto(pareto) if pareto is not None else default_pareto(df)
-    if heat is not None:  # check every name before writing anything
-        values, failed, agg = heatmap_table(df, heat)
+    grids = [heatmap_table(df, heat) for heat in heats]  # every name checked before anything is written
     if front is not None:
         designs, objectives, design = pareto_table(df, front, params)
     out.mkdir(parents=True, exist_ok=True)
@@ -515,12 +525,12 @@ def write_report(dataset, out_dir=None, *, heatmap=None, pareto=None) -> Path:
         "## Best run per metric", "",
         "The ok run with the largest value of a metric to maximize, the smallest of one to minimize.", "",
         markdown_table(tables["best"]),
-        "## Heat map", "",
+        "## Heat maps", "",
     ]
-    if heat is None:
+    if not heats:
         lines += ["No heat map: it needs two swept parameters and a metric.", ""]
-    else:
-        lines += _heatmap_section(df, heat, params, (values, failed, agg), out)
+    for heat, grid in zip(heats, grids):
+        lines += _heatmap_section(df, heat, params, grid, out)
     lines += ["## Pareto front", ""]
     if front is None:
         lines += ["No Pareto front: it needs two metrics.", ""]
@@ -542,7 +552,8 @@ def _heatmap_section(df, heat: HeatMap, params, table, out: Path) -> list[str]:
     values, failed, agg = table
     metric = _column(df, heat.metric, METRIC, "heatmap.metric")
     name, x, y = _strip(metric, METRIC), values.columns.name, values.index.name
-    png = plot_heatmap(values, failed, metric=metric, agg=agg, path=out / f"heatmap_{name}.png")
+    png = plot_heatmap(values, failed, metric=metric, agg=agg,
+                       path=out / f"heatmap_{name}_{x}_{y}.png".replace(".", "-").replace("-png", ".png"))
     others = [f"`{_strip(p, PARAM)}`" for p in params if p not in (PARAM + x, PARAM + y)]
     how = f"each cell is the **{agg}** over the ok runs at that ({x}, {y})"
     if others:

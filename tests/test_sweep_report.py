@@ -200,7 +200,7 @@ def test_report_from_dataset_directory(tmp_path):
     assert f"| aw_z | min | 34 | 0 | {m.min():.4g} | {m.median():.4g} | {m.max():.4g} |" in text
     assert "**min**" in text and "`robot.suspension.stiffness`, `robot.suspension.damping`" in text
     links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text)
-    assert sorted(links) == ["heatmap_min_stability_margin.png", "pareto.png"]
+    assert sorted(links) == ["heatmap_min_stability_margin_speed_terrain-road_class.png", "pareto.png"]
     for link in links:
         assert (root / link).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     designs, _, _ = pareto_table(df, Pareto(PARETO3), [K, C, V, ROAD])
@@ -270,3 +270,23 @@ def test_bad_datasets(tmp_path):
         write_report(_rows())
     with pytest.raises(ParameterError, match="no 'status'"):
         write_report(pd.DataFrame({"run_id": ["a"]}), tmp_path)
+
+
+def test_several_heat_maps_and_unranked_metrics(tmp_path):
+    """A list of maps gives one figure each, all linked; a metric that is no figure of merit (the
+    time of the minimum margin) has no best run, and min_wheels_in_contact is maximized."""
+    df = _rows(seed=10)
+    df["metric.min_stability_margin_t_s"] = np.linspace(0.0, 1.0, len(df))
+    df["metric.min_wheels_in_contact"] = 4.0
+    text = write_report(df, tmp_path, heatmap=[("min_stability_margin", "speed", "terrain.road_class"),
+                                               HeatMap("aw_z", "robot.suspension.stiffness", "robot.suspension.damping")],
+                        pareto=("aw_z", "dlc_rms")).read_text()
+    links = sorted(re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text))
+    assert links == ["heatmap_aw_z_robot-suspension-stiffness_robot-suspension-damping.png",
+                     "heatmap_min_stability_margin_speed_terrain-road_class.png", "pareto.png"]
+    assert all((tmp_path / link).is_file() for link in links)
+    assert "| min_stability_margin_t_s | - |" in text and "| min_stability_margin_t_s | - | 0 |" not in text
+    best = text.split("## Best run per metric")[1].split("## Heat maps")[0]
+    assert "min_stability_margin_t_s" not in best and "| min_wheels_in_contact | max | 4 |" in best
+    with pytest.raises(ParameterError, match="a list of them"):
+        write_report(df, tmp_path, heatmap=[("aw_z", "speed")])
