@@ -47,6 +47,10 @@ _TERRAIN = {
     "paper": {"kind", "right", "left", "blend", "mu"},
     "bump": {"kind", "start", "length", "bump_height", "y_min", "y_max", "mu"},
     "heightmap": {"kind", "file"},
+    "iso8608": {
+        "kind", "road_class", "gd_n0", "waviness", "length", "seed", "dx", "track", "correlation", "n_min", "n_max",
+        "start", "lead_in", "width", "mu",
+    },
 }
 """Terrain kind -> its keys; ``mu`` is the tire-road friction coefficient (a heightmap's comes
 from its file, npz key ``mu``)."""
@@ -236,6 +240,8 @@ def _terrain(doc: _Doc, data: Any, base_dir: Path, default_kind: str = "paper"):
         return doc.build("terrain", lambda: Bump(**fields))
     if kind == "heightmap":
         return _heightmap(doc, data.get("file"), base_dir)
+    if kind == "iso8608":
+        return _iso8608(doc, data)
     sides = {}
     for side, default in (("right", TrackProfile(0.24)), ("left", TrackProfile(0.16))):
         where = f"terrain.{side}"
@@ -244,6 +250,30 @@ def _terrain(doc: _Doc, data: Any, base_dir: Path, default_kind: str = "paper"):
         sides[side] = doc.build(where, lambda: TrackProfile(**values))
     blend = _number(doc, data, "blend", "terrain", 2.0)
     return doc.build("terrain", lambda: PaperTerrain(sides["right"], sides["left"], blend, **mu))
+
+
+def _iso8608(doc: _Doc, data: dict):
+    """``[terrain] kind = "iso8608"``: :class:`swmr.iso8608.ISO8608Road`, its arguments by name
+    (``road_class`` a string, or ``gd_n0`` [m^3] instead; ``seed`` an integer; ``correlation`` a string)."""
+    from swmr.iso8608 import ISO8608Road
+
+    args: dict[str, Any] = {}
+    for key in ("road_class", "correlation"):
+        if key in data:
+            if not isinstance(data[key], str):
+                raise doc.error(f"terrain.{key}", data[key], "must be a string")
+            args[key] = data[key]
+    if "seed" in data:
+        seed = data["seed"]
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise doc.error("terrain.seed", seed, "must be an integer >= 0")
+        args["seed"] = seed
+    for key in _TERRAIN["iso8608"] - {"kind", "road_class", "correlation", "seed"}:
+        if key in data:
+            args[key] = _number(doc, data, key, "terrain")
+    if "gd_n0" in args and "road_class" not in args:
+        args["road_class"] = None
+    return doc.build("terrain", lambda: ISO8608Road(**args))
 
 
 def _heightmap(doc: _Doc, file: Any, base_dir: Path) -> Heightmap:

@@ -652,3 +652,13 @@ def _check_member(name: str, info: zipfile.ZipInfo, total: int) -> None:
             f"decompresses more than {limits.MAX_NPZ_COMPRESSION_RATIO}:1 (swmr.limits.MAX_NPZ_COMPRESSION_RATIO): "
             "a zip bomb, or a directory that lies",
         )
+
+
+def __getattr__(name: str):
+    """``swmr.terrain.ISO8608Road``: the random road of :mod:`swmr.iso8608` (a Heightmap, so
+    imported lazily: that module imports this one)."""
+    if name == "ISO8608Road":
+        from swmr.iso8608 import ISO8608Road
+
+        return ISO8608Road
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

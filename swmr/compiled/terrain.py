@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from swmr.iso8608 import ISO8608Road
 from swmr.terrain import Bump, Flat, Heightmap, PaperTerrain
 
 FLAT, PAPER, BUMP, HEIGHTMAP = 0, 1, 2, 3
@@ -70,7 +71,7 @@ def pack_terrain(terrain) -> PackedTerrain | None:
     elif kind is Bump:
         p = [terrain.mu, terrain.start, terrain.length, terrain.bump_height, terrain.y_min, terrain.y_max]
         code = BUMP
-    elif kind is Heightmap:
+    elif kind is Heightmap or kind is ISO8608Road:  # a random road is its grid (swmr.iso8608)
         grid = isinstance(terrain.mu, np.ndarray)
         return PackedTerrain(
             HEIGHTMAP, np.array([math.nan if grid else float(terrain.mu)]),
