@@ -1,0 +1,257 @@
+"""swmr.sweep and ``swmr sweep``: specs, run ids, resumption after SIGKILL, Dask, failed runs."""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from swmr import sweep
+from swmr.errors import ParameterError
+from swmr.scenario_file import read_toml
+
+ROOT = Path(__file__).resolve().parents[1]
+QUICK = ROOT / "scenarios" / "sweeps" / "quick.toml"  # 8 stiffnesses x 5 speeds = 40 runs of 0.2 s
+PAPER = ROOT / "scenarios" / "paper.toml"
+VARYING = ["wall_time_s"]  # the one column that depends on the machine and the moment
+
+
+def _write_spec(folder: Path, text: str, name: str = "spec.toml") -> Path:
+    path = folder / name
+    path.write_text(text + f'\n[base]\nscenario = "{PAPER}"\nduration_s = 0.1\n')  # top-level keys first
+    return path
+
+
+def _same_rows(a: pd.DataFrame, b: pd.DataFrame) -> None:
+    """The same run_ids, statuses, messages, parameters, versions and engines; metrics to 1e-12
+    relative (the same runs of a deterministic integrator: only the file's float64 round trip
+    could differ, and Parquet stores float64 exactly)."""
+    assert list(a["run_id"]) == list(b["run_id"])
+    assert sorted(a.columns) == sorted(b.columns)
+    metrics = [c for c in a.columns if c.startswith("metric.")]
+    assert metrics, "no metric columns"
+    rest = [c for c in a.columns if c not in metrics and c not in VARYING]
+    pd.testing.assert_frame_equal(a[rest], b[rest])
+    np.testing.assert_allclose(a[metrics].to_numpy(float), b[metrics].to_numpy(float), rtol=1e-12, atol=0,
+                               equal_nan=True)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The quick 40-run sweep, uninterrupted, run here one after the other."""
+    out = tmp_path_factory.mktemp("ref") / "ds"
+    df = sweep.run(QUICK, out=out, processes=1)
+    return df
+
+
+def test_run_ids_are_the_hash_of_the_resolved_scenario_document(reference):
+    """Each row's run_id is the SHA-256 (first 16 hex) of the paper's TOML document with the spec's
+    overrides and the row's parameters written in by hand, as canonical JSON."""
+    assert len(reference) == 40 and (reference["status"] == "ok").all()
+    assert reference["run_id"].is_unique and list(reference["run_id"]) == sorted(reference["run_id"])
+    _, paper = read_toml(PAPER)
+    grid = {(k, v) for k in (3e5, 4e5, 4.5e5, 5e5, 6e5, 7e5, 8e5, 9e5) for v in (4.0, 6.0, 8.0, 10.0, 12.0)}
+    assert set(zip(reference["param.robot.suspension.stiffness"], reference["param.speed"])) == grid
+    for _, row in reference.iterrows():
+        doc = copy.deepcopy(paper)
+        doc["duration_s"] = 0.2
+        doc["speed"] = {"times_s": [0.0], "speeds_m_s": [row["param.speed"]], "start_x": 14.0}
+        doc["robot"] = {"suspension": {"stiffness": row["param.robot.suspension.stiffness"]}}
+        text = json.dumps(doc, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
+        assert row["run_id"] == hashlib.sha256(text.encode()).hexdigest()[:16]
+    assert reference["metric.dlc_peak"].nunique() > 30  # the runs differ (on the quintic rise)
+    assert set(reference["engine"]) == {"compiled"}
+    assert {"swmr_version", "pinocchio_version", "numpy_version", "message", "wall_time_s"} <= set(reference.columns)
+
+
+def test_a_resolved_document_is_the_scenario_with_those_values():
+    """The loader reads the resolved document as it would the file with those keys."""
+    spec = sweep.Spec.load(QUICK)
+    task = next(t for t in spec.tasks() if t["params"] == {"robot.suspension.stiffness": 6e5, "speed": 10.0})
+    sc = sweep.scenario_from_document(task["document"], task["base_path"])
+    assert sc.robot.suspension.stiffness == 6e5 and sc.duration == 0.2
+    assert sc.maneuver.speed.speeds == (10.0,) and sc.maneuver.speed.start_x == 14.0
+    assert sc.robot.suspension.damping == 15e3 and sc.name == "paper"  # the rest is the paper's
+
+
+def test_sigkilled_sweep_resumes_to_the_uninterrupted_rows(reference, tmp_path):
+    """Resumption: the CLI sweep (2 worker processes, each run held 0.1 s by the test hook) is
+    SIGKILLed with its workers at a random number of rows, a half-written row file is left behind,
+    and the sweep started again ends with exactly the 40 rows of the uninterrupted sweep; the rows
+    written before the kill are not rewritten, and the temporary file is gone."""
+    out = tmp_path / "ds"
+    runs = out / "runs"
+    seed = int.from_bytes(os.urandom(4), "little")
+    kill_at = random.Random(seed).randint(3, 30)
+    cmd = [sys.executable, "-m", "swmr", "sweep", str(QUICK), "--out", str(out), "--processes", "2", "--no-progress"]
+    env = dict(os.environ, SWMR_TEST_SWEEP_DELAY="0.1")
+    proc = subprocess.Popen(cmd, env=env, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 120
+        while (not runs.is_dir() or len(list(runs.glob("*.parquet"))) < kill_at) and proc.poll() is None:
+            assert time.monotonic() < deadline, "the sweep wrote no rows"
+            time.sleep(0.01)
+        os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its worker processes (its session)
+    finally:
+        proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL, f"the sweep ended before the kill (seed {seed})"
+    before = {p.name: p.stat().st_ino for p in runs.glob("*.parquet")}
+    assert kill_at <= len(before) < 40, f"seed {seed}"
+    (runs / ".0123456789abcdef.parquet.x1y2.tmp").write_bytes(b"PAR1 half a row")  # a kill mid-write
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "40 runs (40 ok)" in done.stdout
+    files = sorted(p.name for p in runs.iterdir())
+    assert len(files) == 40 and all(not f.startswith(".") for f in files), files
+    assert {p.name: p.stat().st_ino for p in runs.glob("*.parquet") if p.name in before} == before
+    _same_rows(sweep.load_dataset(out), reference)
+
+
+def test_dask_local_cluster_gives_the_rows_of_the_local_default(reference, tmp_path):
+    """Dask: the same 40 runs through a distributed.LocalCluster of 2 worker processes started
+    here (``scheduler=`` its address) give the rows of the local default."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        df = sweep.run(QUICK, out=tmp_path / "ds", scheduler=cluster.scheduler_address)
+    _same_rows(df, reference)
+
+
+def test_workers_start_a_local_cluster(tmp_path):
+    """``--workers 2`` starts its own LocalCluster; its rows are those of the local processes."""
+    pytest.importorskip("distributed")
+    spec = _write_spec(tmp_path, '[[parameter]]\npath = "robot.suspension.stiffness"\nvalues = [4e5, 5e5, 6e5]\n')
+    done = subprocess.run([sys.executable, "-m", "swmr", "sweep", str(spec), "--out", str(tmp_path / "a"),
+                           "--workers", "2", "--no-progress"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    _same_rows(sweep.load_dataset(tmp_path / "a"), sweep.run(spec, out=tmp_path / "b", processes=2))
+
+
+def test_failed_runs_are_rows_and_the_others_complete(tmp_path, monkeypatch):
+    """Failures: a negative stiffness (refused by the parameters), a stiffness whose bump stops the
+    step check refuses at dt = 5 ms, a gravity that pushes the wheels into the ground at once
+    (physically invalid) and an unexpected exception in the worker are rows with their status and
+    message; the runs beside them are ok."""
+    spec = _write_spec(tmp_path, (
+        '[[parameter]]\npath = "robot.suspension.stiffness"\nvalues = [-1.0, 4.5e5, 1e9]\n'
+        '[[parameter]]\npath = "robot.gravity"\nvalues = [9.81, 500.0]\n'
+    ))
+    df = sweep.run(spec, out=tmp_path / "ds", processes=2)
+    rows = {(r["param.robot.suspension.stiffness"], r["param.robot.gravity"]): r for _, r in df.iterrows()}
+    assert len(rows) == 6
+    for g in (9.81, 500.0):
+        assert rows[-1.0, g]["status"] == "failed"
+        assert "robot.suspension.stiffness = -1.0 must be > 0 [N/m]" in rows[-1.0, g]["message"]
+        assert rows[1e9, g]["status"] == "failed" and "too large for the bump stops" in rows[1e9, g]["message"]
+        assert np.isnan(rows[-1.0, g]["metric.dlc_peak"])  # no samples, no metrics
+    assert rows[4.5e5, 9.81]["status"] == "ok" and rows[4.5e5, 9.81]["message"] == ""
+    bad = rows[4.5e5, 500.0]
+    assert bad["status"] == "physically_invalid" and "below_ground" in bad["message"]
+
+    victim = df["run_id"][df["status"] == "ok"].iloc[0]
+    real = sweep.scenario_from_document
+
+    def flaky(document, base_path):
+        if sweep.run_id(document) == victim:
+            raise ZeroDivisionError("a bug")
+        return real(document, base_path)
+
+    monkeypatch.setattr(sweep, "scenario_from_document", flaky)
+    (tmp_path / "ds" / "runs" / f"{victim}.parquet").unlink()
+    again = sweep.run(spec, out=tmp_path / "ds", processes=1).set_index("run_id")
+    assert again.loc[victim, "status"] == "failed"
+    assert again.loc[victim, "message"] == "internal error: ZeroDivisionError: a bug"
+    assert len(again) == 6
+
+
+def test_latin_hypercube_and_random_designs(tmp_path):
+    """lhs: every one of the n equal strata of each parameter holds exactly one point (the Latin
+    property, counted here), within [low, high]; the same seed gives the same points, another
+    seed others; random: uniform draws within the bounds."""
+    body = ('samples = 12\nseed = 3\n[[parameter]]\npath = "robot.suspension.stiffness"\nlow = 3e5\nhigh = 9e5\n'
+            '[[parameter]]\npath = "speed"\nlow = 2.0\nhigh = 10.0\n')
+    lhs = sweep.Spec.load(_write_spec(tmp_path, 'design = "lhs"\n' + body, "lhs.toml"))
+    points = lhs.points()
+    assert len(points) == 12 and len(lhs.tasks()) == 12
+    for path, lo, hi in (("robot.suspension.stiffness", 3e5, 9e5), ("speed", 2.0, 10.0)):
+        x = np.array([p[path] for p in points])
+        assert ((x >= lo) & (x <= hi)).all()
+        assert sorted(np.floor((x - lo) / (hi - lo) * 12).astype(int)) == list(range(12))
+    assert sweep.Spec.load(_write_spec(tmp_path, 'design = "lhs"\n' + body, "again.toml")).points() == points
+    other = sweep.Spec.load(_write_spec(tmp_path, 'design = "lhs"\n' + body.replace("seed = 3", "seed = 4"), "o.toml"))
+    assert other.points() != points
+    rnd = sweep.Spec.load(_write_spec(tmp_path, 'design = "random"\n' + body, "rnd.toml")).points()
+    x = np.random.default_rng(3).random((12, 2))
+    assert [p["speed"] for p in rnd] == list(2.0 + x[:, 1] * 8.0)
+
+
+@pytest.mark.parametrize("text, field, words", [
+    ('[[parameter]]\npath = "robot.suspension.stifness"\nvalues = [1e5]\n', "parameter[0].path", "'stifness' is not one of"),
+    ('[[parameter]]\npath = "speeed"\nvalues = [1.0]\n', "parameter[0].path", "'speeed' is not one of the top level"),
+    ('[[parameter]]\npath = "terrain.road_class"\nvalues = ["C"]\n', "parameter[0].path", "'road_class' is not one of"),
+    ('[[parameter]]\npath = "arms[5].times_s"\nvalues = [[0.0, 1.0]]\n', "parameter[0].path", "has 2 elements"),
+    ('[[parameter]]\npath = "robot..x"\nvalues = [1]\n', "parameter[0].path", "is not a key path"),
+    ('[[parameter]]\npath = "speed"\nvalues = [1.0]\nlow = 0.0\nhigh = 2.0\n', "parameter[0]", "both values (grid) and low/high"),
+    ('[[parameter]]\npath = "speed"\nlow = 0.0\nhigh = 2.0\n', "parameter[0].values", "is required for design = \"grid\""),
+    ('design = "lhs"\nsamples = 4\n[[parameter]]\npath = "speed"\nvalues = [1.0]\n', "parameter[0].values", "is for design"),
+    ('design = "lhs"\n[[parameter]]\npath = "speed"\nlow = 0.0\nhigh = 2.0\n', "samples", "is required"),
+    ('design = "lhs"\nsamples = 4\n[[parameter]]\npath = "speed"\nlow = 2.0\nhigh = 2.0\n', "parameter[0].high", "must be > low"),
+    ('design = "sobol"\n[[parameter]]\npath = "speed"\nvalues = [1.0]\n', "design", "must be one of"),
+    ('[[parameter]]\npath = "speed"\nvalues = [1.0, 1.0]\n', "parameter[0].values", "the same value twice"),
+    ('[[parameter]]\npath = "speed"\nvalue = [1.0]\n', "parameter[0].value", "is not a key of a parameter"),
+    ('[[parameter]]\npath = "speed"\nvalues = [1.0]\n[[parameter]]\npath = "speed"\nvalues = [2.0]\n',
+     "parameter[1].path", "is given twice"),
+    ('seeds = 1\n[[parameter]]\npath = "speed"\nvalues = [1.0]\n', "seeds", "is not a key of a sweep spec"),
+    ('', "parameter", "must be one or more [[parameter]] tables"),
+])
+def test_spec_errors_name_the_key(tmp_path, text, field, words):
+    """Spec errors: each bad spec is refused before any run, naming the spec file and the key."""
+    spec = _write_spec(tmp_path, text)
+    with pytest.raises(ParameterError) as err:
+        sweep.run(spec, out=tmp_path / "ds")
+    assert err.value.field == f"spec.toml: {field}"
+    assert words in str(err.value)
+    assert not (tmp_path / "ds").exists()
+
+
+def test_bad_base_and_another_spec_in_the_dataset(tmp_path):
+    """A base override the scenario refuses, a base scenario that is missing and a dataset of
+    another spec are refused by name; the CLI says so in one line."""
+    bad = tmp_path / "bad.toml"
+    bad.write_text(f'[base]\nscenario = "{PAPER}"\nduration_s = -1.0\n[[parameter]]\npath = "speed"\nvalues = [1.0]\n')
+    with pytest.raises(ParameterError, match=r"duration_s = -1.0 must be > 0"):
+        sweep.run(bad, out=tmp_path / "x")
+    missing = tmp_path / "missing.toml"
+    missing.write_text('[base]\nscenario = "nowhere.toml"\n[[parameter]]\npath = "speed"\nvalues = [1.0]\n')
+    with pytest.raises(ParameterError, match=r"missing.toml: base.scenario = 'nowhere.toml' names no file"):
+        sweep.Spec.load(missing)
+    a = _write_spec(tmp_path, '[[parameter]]\npath = "speed"\nvalues = [4.0]\n', "a.toml")
+    b = _write_spec(tmp_path, '[[parameter]]\npath = "speed"\nvalues = [5.0]\n', "b.toml")
+    sweep.run(a, out=tmp_path / "ds", processes=1)
+    with pytest.raises(ParameterError, match="another sweep spec"):
+        sweep.run(b, out=tmp_path / "ds", processes=1)
+    done = subprocess.run([sys.executable, "-m", "swmr", "sweep", str(b), "--out", str(tmp_path / "ds")],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 1 and done.stderr.count("\n") == 1 and "another sweep spec" in done.stderr
+
+
+def test_sweep_report_calls_the_report(tmp_path):
+    """``swmr sweep report DATASET`` writes the report of swmr.sweep_report beside the dataset."""
+    pytest.importorskip("swmr.sweep_report")
+    spec = _write_spec(tmp_path, '[[parameter]]\npath = "robot.suspension.stiffness"\nvalues = [4e5, 5e5]\n'
+                                 '[[parameter]]\npath = "speed"\nvalues = [4.0, 6.0]\n')
+    sweep.run(spec, out=tmp_path / "ds", processes=1)
+    done = subprocess.run([sys.executable, "-m", "swmr", "sweep", "report", str(tmp_path / "ds"),
+                           "--out", str(tmp_path / "rep")], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert Path(done.stdout.strip()).is_file() and Path(done.stdout.strip()).name == "report.md"
