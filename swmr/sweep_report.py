@@ -143,6 +143,9 @@ def read_dataset(dataset) -> tuple[pd.DataFrame, list[str], Path | None]:
                                  f"has no {column!r} column: not a sweep dataset")
     if df.empty:
         raise ParameterError("dataset", str(directory) if directory else "DataFrame", "holds no runs")
+    for column in (c for c in df.columns if c.startswith(PARAM) and df[c].dtype == object):
+        # an array-valued parameter (e.g. arms[0].positions_deg[1]) as its text: a value to group by
+        df[column] = df[column].map(lambda v: str(np.asarray(v).tolist()) if isinstance(v, (list, tuple, np.ndarray)) else v)
     columns = [c for c in df.columns if c.startswith(PARAM)]
     order = _spec_order(directory) if directory else []
     params = sorted(columns, key=lambda c: (order.index(c) if c in order else len(order), columns.index(c)))

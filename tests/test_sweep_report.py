@@ -290,3 +290,15 @@ def test_several_heat_maps_and_unranked_metrics(tmp_path):
     assert "min_stability_margin_t_s" not in best and "| min_wheels_in_contact | max | 4 |" in best
     with pytest.raises(ParameterError, match="a list of them"):
         write_report(df, tmp_path, heatmap=[("aw_z", "speed")])
+
+
+def test_array_valued_parameter_is_grouped_by_its_text(tmp_path):
+    """A swept array (an arm's target posture) is one level per array, written as a list."""
+    df = _rows(seed=11)
+    posture = {0.5: [0.0, 30.0, 40.0], 1.0: [0.0, 45.0, 60.0], 2.0: [0.0, 60.0, 80.0]}
+    df["param.arms[0].positions_deg[1]"] = [np.array(posture[v]) for v in df[V]]
+    text = write_report(df, tmp_path, heatmap=("aw_z", "arms[0].positions_deg[1]", "terrain.road_class"),
+                        pareto={"objectives": ["aw_z", "dlc_rms"], "design": ["arms[0].positions_deg[1]"]}).read_text()
+    assert "| [0.0, 45.0, 60.0] |" in text
+    values, _, _ = heatmap_table(read_dataset(df)[0], HeatMap("aw_z", "arms[0].positions_deg[1]", "terrain.road_class"))
+    assert values.at["C", "[0.0, 45.0, 60.0]"] == df.loc[(df[V] == 1.0) & (df[ROAD] == "C"), "metric.aw_z"].max()
