@@ -578,7 +578,7 @@ def _pareto_section(designs, objectives, design, params, out: Path) -> list[str]
     text = f"Objectives: {names}; a design is one value of {', '.join(f'`{_strip(d, PARAM)}`' for d in design)}"
     if others:
         text += f", its metrics the worst case over {', '.join(others)}"
-    text += f". {int(designs['pareto'].sum())} of {len(designs)} designs are non-dominated"
+    text += f". Non-dominated: {int(designs['pareto'].sum())} of {len(designs)} designs"
     if len(excluded):
         text += f"; {len(excluded)} with failed runs are left off the front"
 

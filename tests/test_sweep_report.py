@@ -204,7 +204,7 @@ def test_report_from_dataset_directory(tmp_path):
     for link in links:
         assert (root / link).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     designs, _, _ = pareto_table(df, Pareto(PARETO3), [K, C, V, ROAD])
-    assert f"{int(designs['pareto'].sum())} of 6 designs are non-dominated; 2 with failed runs" in text
+    assert f"Non-dominated: {int(designs['pareto'].sum())} of 6 designs; 2 with failed runs" in text
     best = ok.loc[ok["metric.min_stability_margin"].idxmax()]
     assert f"| min_stability_margin | max | {best['metric.min_stability_margin']:.4g} |" in text and best["run_id"] in text
 
