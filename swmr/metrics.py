@@ -6,7 +6,8 @@ same numbers are in ``summary.json``'s ``metrics`` section (written by
 receives: the metrics are computed over the whole run without holding it, but for three
 floats per sample kept for the ISO 2631-1 weighting). Wheels W in FR, FL, BR, BL; arms A by
 name, joints j from 1. Samples with a NaN or inf (only the last row of a diverged run can hold
-one) are left out of every metric.
+one) are left out of every metric. :func:`run_metrics` refuses a table without the tire-force
+columns; the writer, which saves any table, gives NaN for the metrics of columns it lacks.
 
 Keys, with units:
 
@@ -132,8 +133,10 @@ class MetricsAccumulator:
         self._acc: list[np.ndarray] = []
         self._margin = (math.inf, math.nan)
         self._undefined = 0
+        self._margin_seen = False
         self._min_contact = math.inf
         self._lowest = math.inf
+        self._tires_seen = False
         self._loads = _Moments(4)
         self._lo, self._hi = np.full(4, math.inf), np.full(4, -math.inf)
         self._any_up = 0
@@ -165,6 +168,7 @@ class MetricsAccumulator:
         self.n += len(t)
         # stability
         if "stab_margin" in col:
+            self._margin_seen = True
             m = table[:, col["stab_margin"]]
             good = ~np.isnan(m)
             if good.any():
@@ -172,23 +176,28 @@ class MetricsAccumulator:
                 if m[k] < self._margin[0]:
                     self._margin = (float(m[k]), float(t[k]))
             self._undefined += int((~good).sum())
-        tires = table[:, [col[f"tire_force_{w}"] for w in WHEEL_NAMES]]
-        contact = (tires > 0.0).sum(axis=1)
-        self._min_contact = min(self._min_contact, float(contact.min()))
-        self._lowest = min(self._lowest, float(tires.min()))
-        self._loads.update(tires)
-        self._lo, self._hi = np.minimum(self._lo, tires.min(axis=0)), np.maximum(self._hi, tires.max(axis=0))
-        self._any_up += int((contact < 4).sum())
-        self._up += (tires <= 0.0).sum(axis=0)
+        tire_cols = [f"tire_force_{w}" for w in WHEEL_NAMES]
+        if all(c in col for c in tire_cols):  # a table without them (not the data contract): NaN metrics
+            self._tires_seen = True
+            tires = table[:, [col[c] for c in tire_cols]]
+            contact = (tires > 0.0).sum(axis=1)
+            self._min_contact = min(self._min_contact, float(contact.min()))
+            self._lowest = min(self._lowest, float(tires.min()))
+            self._loads.update(tires)
+            self._lo, self._hi = np.minimum(self._lo, tires.min(axis=0)), np.maximum(self._hi, tires.max(axis=0))
+            self._any_up += int((contact < 4).sum())
+            self._up += (tires <= 0.0).sum(axis=0)
         self._travel = np.maximum(self._travel, np.abs(q[:, self._iq_s]).max(axis=0))
         for arm, nj in self._arms:
             for j in range(1, nj + 1):
-                key = f"{arm}_{j}"
-                self._tau[key] = max(self._tau.get(key, 0.0), float(np.abs(table[:, col[f"{arm}_tau{j}"]]).max()))
-            f = table[:, [col[f"{arm}_f1_{c}"] for c in "xyz"]]
-            n = table[:, [col[f"{arm}_n1_{c}"] for c in "xyz"]]
-            self._force[arm] = max(self._force.get(arm, 0.0), float(np.sqrt((f**2).sum(axis=1)).max()))
-            self._moment[arm] = max(self._moment.get(arm, 0.0), float(np.sqrt((n**2).sum(axis=1)).max()))
+                key, c = f"{arm}_{j}", f"{arm}_tau{j}"
+                if c in col:
+                    self._tau[key] = max(self._tau.get(key, 0.0), float(np.abs(table[:, col[c]]).max()))
+            fc, nc = [f"{arm}_f1_{c}" for c in "xyz"], [f"{arm}_n1_{c}" for c in "xyz"]
+            if all(c in col for c in fc + nc):
+                f, n = table[:, [col[c] for c in fc]], table[:, [col[c] for c in nc]]
+                self._force[arm] = max(self._force.get(arm, 0.0), float(np.sqrt((f**2).sum(axis=1)).max()))
+                self._moment[arm] = max(self._moment.get(arm, 0.0), float(np.sqrt((n**2).sum(axis=1)).max()))
         # the point's acceleration, base axes
         vl, w, al, alpha = v[:, 0:3], v[:, 3:6], a[:, 0:3], a[:, 3:6]
         r = np.broadcast_to(self.r, vl.shape)
@@ -204,11 +213,12 @@ class MetricsAccumulator:
         dt = (self._t1 - self._t0) / (n - 1) if n >= 2 else nan
         out["min_stability_margin"] = self._margin[0] if math.isfinite(self._margin[0]) else nan
         out["min_stability_margin_t_s"] = self._margin[1] if math.isfinite(self._margin[0]) else nan
-        out["stability_undefined_time_s"] = self._undefined * dt if n >= 2 else nan
-        out["min_wheels_in_contact"] = self._min_contact if n else nan
-        out["lowest_tire_load_N"] = self._lowest if n else nan
-        mean = self._loads.mean if n else np.full(4, nan)
-        std = np.sqrt(self._loads.m2 / n) if n else np.full(4, nan)
+        out["stability_undefined_time_s"] = self._undefined * dt if self._margin_seen else nan
+        tires = n and self._tires_seen
+        out["min_wheels_in_contact"] = self._min_contact if tires else nan
+        out["lowest_tire_load_N"] = self._lowest if tires else nan
+        mean = self._loads.mean if tires else np.full(4, nan)
+        std = np.sqrt(self._loads.m2 / n) if tires else np.full(4, nan)
         with np.errstate(divide="ignore", invalid="ignore"):
             dlc = np.where(mean > 0, std / mean, nan)
             peak = np.where(mean > 0, np.maximum(self._hi - mean, mean - self._lo) / mean, nan)
@@ -218,9 +228,9 @@ class MetricsAccumulator:
             out[f"dlc_peak_{wname}"] = float(peak[i])
         out["dlc_rms"] = float(np.nanmax(dlc)) if np.isfinite(dlc).any() else nan
         out["dlc_peak"] = float(np.nanmax(peak)) if np.isfinite(peak).any() else nan
-        out["liftoff_time_s"] = self._any_up * dt if n >= 2 else nan
+        out["liftoff_time_s"] = self._any_up * dt if tires else nan
         for i, wname in enumerate(WHEEL_NAMES):
-            out[f"liftoff_time_s_{wname}"] = float(self._up[i]) * dt if n >= 2 else nan
+            out[f"liftoff_time_s_{wname}"] = float(self._up[i]) * dt if tires else nan
         out["peak_suspension_travel_m"] = float(self._travel.max()) if n else nan
         for i, wname in enumerate(WHEEL_NAMES):
             out[f"peak_suspension_travel_m_{wname}"] = float(self._travel[i]) if n else nan

@@ -233,3 +233,21 @@ def test_summary_json_carries_the_metrics(bump_run, tmp_path):
     assert saved == {k: (None if math.isnan(x) else x) for k, x in m.items()}
     assert run_metrics(Result.load(d)) == m
     assert res.summary()["metrics"] == m
+
+
+def test_short_and_partial_results():
+    """No sample, or one: every metric NaN (no interval, no spectrum) but the peaks of that one sample;
+    a diverged run's last row (NaN accelerations and table entries) is left out, not propagated."""
+    res = _synthetic()
+    empty = Result(res.t[:0], res.q[:0], res.v[:0], res.a[:0], res.df.iloc[:0], res.params, "empty")
+    assert all(math.isnan(x) for x in run_metrics(empty).values())
+    one = run_metrics(Result(res.t[:1], res.q[:1], res.v[:1], res.a[:1], res.df.iloc[:1], res.params, "one"))
+    assert math.isnan(one["aw_z"]) and math.isnan(one["liftoff_time_s"]) and one["lowest_tire_load_N"] == 800.0
+    a, df = res.a.copy(), res.df.copy()
+    a[-1, :] = np.nan
+    df.loc[N - 1, "tire_force_FR"] = np.nan
+    cut = run_metrics(Result(res.t, res.q, res.v, a, df, res.params, "diverged"))
+    head = run_metrics(Result(res.t[:-1], res.q[:-1], res.v[:-1], res.a[:-1], res.df.iloc[:-1], res.params, "head"))
+    assert cut == head
+    with pytest.raises(ParameterError, match="tire_force_FR"):
+        run_metrics(Result(res.t, res.q, res.v, res.a, res.df.drop(columns=["tire_force_FR"]), res.params, "x"))
