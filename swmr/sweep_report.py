@@ -43,6 +43,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from swmr.errors import ParameterError  # noqa: E402
+from swmr.sweep import load_dataset  # noqa: E402
 
 PARAM = "param."
 METRIC = "metric."
@@ -136,7 +137,7 @@ def read_dataset(dataset) -> tuple[pd.DataFrame, list[str], Path | None]:
         directory = Path(dataset)
         if not directory.is_dir():
             raise ParameterError("dataset", str(dataset), "is not a directory (a sweep dataset is one)")
-        df = _load(directory)
+        df = load_dataset(directory)
     for column in ("run_id", "status"):
         if column not in df.columns:
             raise ParameterError("dataset", str(dataset) if directory else "DataFrame",
@@ -150,19 +151,6 @@ def read_dataset(dataset) -> tuple[pd.DataFrame, list[str], Path | None]:
     order = _spec_order(directory) if directory else []
     params = sorted(columns, key=lambda c: (order.index(c) if c in order else len(order), columns.index(c)))
     return df.sort_values("run_id", kind="stable").reset_index(drop=True), params, directory
-
-
-def _load(directory: Path) -> pd.DataFrame:
-    """``swmr.sweep.load_dataset`` where it exists, else the contract's layout read here:
-    ``runs/*.parquet``, one row each."""
-    try:
-        from swmr.sweep import load_dataset
-    except ImportError:  # the sweep module not there yet: the same layout, read directly
-        files = sorted((directory / "runs").glob("*.parquet"))
-        if not files:
-            return pd.DataFrame(columns=["run_id", "status"])
-        return pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
-    return load_dataset(directory)
 
 
 def _spec_order(directory: Path) -> list[str]:
