@@ -69,6 +69,9 @@ Ride comfort, ISO 2631-1:1997 (:mod:`swmr.iso2631`), at ``point``:
   band up to 50 Hz, all of Wk's and Wd's pass band; see :mod:`swmr.iso2631`). A record whose
   samples are not uniformly spaced (to 1e-9 relative) is first interpolated linearly onto a
   uniform grid of as many samples. NaN with fewer than 2 samples.
+- ``aw_band_hz`` [Hz]: the top of the weighted band, the record's Nyquist frequency ``fs / 2``
+  (50 Hz at the default output rate; a coarser ``output_dt`` weights less of Wk's band, which
+  peaks at 4-8 Hz and extends to 80 Hz in Table 3). Its bottom is the record's ``1 / T``.
 """
 
 from __future__ import annotations
@@ -250,7 +253,7 @@ class MetricsAccumulator:
 
         keys = ("aw_x", "aw_y", "aw_z", "aw_total")
         if self.n < 2:
-            return dict.fromkeys(keys, math.nan)
+            return {**dict.fromkeys(keys, math.nan), "aw_band_hz": math.nan}
         t = np.concatenate(self._t)
         acc = np.concatenate(self._acc)
         n = len(t)
@@ -259,7 +262,7 @@ class MetricsAccumulator:
             acc = np.column_stack([np.interp(grid, t, acc[:, k]) for k in range(3)])
         fs = (n - 1) / (t[-1] - t[0])
         aw = [weighted_rms(acc[:, 0], fs, "Wd"), weighted_rms(acc[:, 1], fs, "Wd"), weighted_rms(acc[:, 2], fs, "Wk")]
-        return dict(zip(keys, [*aw, math.sqrt(sum(x * x for x in aw))]))
+        return {**dict(zip(keys, [*aw, math.sqrt(sum(x * x for x in aw))])), "aw_band_hz": fs / 2}
 
 
 def run_metrics(result, *, point=None) -> dict[str, float]:

@@ -111,6 +111,7 @@ def test_synthetic_result_gives_the_hand_computed_metrics():
     assert m["aw_y"] == pytest.approx(aw_y, rel=1e-12)
     assert m["aw_z"] == pytest.approx(aw_z, rel=1e-12)
     assert m["aw_total"] == pytest.approx(math.sqrt(aw_x**2 + aw_y**2 + aw_z**2), rel=1e-12)
+    assert m["aw_band_hz"] == pytest.approx(FS / 2, rel=1e-12)
     # at the base origin: no lever arm, only the w x v_lin term and a_lin remain
     m0 = run_metrics(_synthetic())
     assert m0["aw_x"] < 1e-12 and m0["aw_z"] == pytest.approx(AZ / s2 * wk(4.0), rel=1e-12)
@@ -251,3 +252,23 @@ def test_short_and_partial_results():
     assert cut == head
     with pytest.raises(ParameterError, match="tire_force_FR"):
         run_metrics(Result(res.t, res.q, res.v, res.a, res.df.drop(columns=["tire_force_FR"]), res.params, "x"))
+
+
+def test_streamed_cli_summary_has_the_api_metrics(tmp_path, monkeypatch):
+    """`swmr simulate` streams the run into the writer in blocks (here 7 rows, re-cut to 16): its
+    summary.json's metrics are run_metrics of the same run simulated in memory, to the bit."""
+    from click.testing import CliRunner
+
+    import swmr.result_writer as rw
+    import swmr.simulate as sim
+    from swmr.cli import main
+
+    monkeypatch.setattr(sim, "SINK_BLOCK", 7)
+    monkeypatch.setattr(rw, "BLOCK", 16)
+    out = tmp_path / "cli"
+    res = CliRunner().invoke(main, ["simulate", "--duration", "0.5", "--no-plot", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    streamed = json.loads((out / "summary.json").read_text())["metrics"]
+    m = run_metrics(simulate(swmr.Scenario.paper(), duration=0.5))
+    assert streamed == {k: (None if math.isnan(x) else x) for k, x in m.items()}
+    assert streamed["min_wheels_in_contact"] == 4.0 and streamed["aw_z"] > 0.0
