@@ -28,6 +28,7 @@ Optimization using Evolutionary Algorithms*, 2001, def. 2.5).
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import tomllib
@@ -160,6 +161,13 @@ def _spec_order(directory: Path) -> list[str]:
     except (OSError, ValueError):
         return []
     tables = spec.get("parameter", [])
+    if not tables and isinstance(spec.get("spec_json"), str):  # a spec given as a dict, recorded as JSON
+        try:
+            tables = json.loads(spec["spec_json"]).get("parameter", [])
+        except (ValueError, AttributeError):
+            return []
+    if not isinstance(tables, list):
+        return []
     return [PARAM + t["path"] for t in tables if isinstance(t, dict) and isinstance(t.get("path"), str)]
 
 

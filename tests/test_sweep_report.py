@@ -302,3 +302,14 @@ def test_array_valued_parameter_is_grouped_by_its_text(tmp_path):
     assert "| [0.0, 45.0, 60.0] |" in text
     values, _, _ = heatmap_table(read_dataset(df)[0], HeatMap("aw_z", "arms[0].positions_deg[1]", "terrain.road_class"))
     assert values.at["C", "[0.0, 45.0, 60.0]"] == df.loc[(df[V] == 1.0) & (df[ROAD] == "C"), "metric.aw_z"].max()
+
+
+def test_parameter_order_of_a_spec_given_as_a_dict(tmp_path):
+    """spec.toml of a spec given as a dict (its JSON in ``spec_json``): the same parameter order."""
+    import json
+
+    df = _rows(seed=12)
+    root = _write(tmp_path, df)
+    spec = {"base": {"scenario": "x.toml"}, "parameter": [{"path": p.removeprefix("param."), "values": [0]} for p in (ROAD, V, C, K)]}
+    (root / "spec.toml").write_text("spec_json = " + json.dumps(json.dumps(spec)) + "\n")
+    assert read_dataset(root)[1] == [ROAD, V, C, K]
