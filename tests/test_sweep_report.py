@@ -313,3 +313,27 @@ def test_parameter_order_of_a_spec_given_as_a_dict(tmp_path):
     spec = {"base": {"scenario": "x.toml"}, "parameter": [{"path": p.removeprefix("param."), "values": [0]} for p in (ROAD, V, C, K)]}
     (root / "spec.toml").write_text("spec_json = " + json.dumps(json.dumps(spec)) + "\n")
     assert read_dataset(root)[1] == [ROAD, V, C, K]
+
+
+def test_report_of_a_real_sweep(tmp_path):
+    """End to end on swmr.sweep's own dataset: 4 runs of 0.1 s (k x speed on the paper's quintic
+    rise); the report's heat map is the pivot of the rows that swmr.sweep.run returned."""
+    from pathlib import Path
+
+    import swmr
+    from swmr import sweep
+
+    scenario = Path(swmr.__file__).resolve().parents[1] / "scenarios" / "paper.toml"
+    spec = tmp_path / "spec.toml"
+    spec.write_text(f'[base]\nscenario = "{scenario}"\nduration_s = 0.1\nspeed.start_x = 14.0\n\n'
+                    '[[parameter]]\npath = "robot.suspension.stiffness"\nvalues = [3e5, 9e5]\n\n'
+                    '[[parameter]]\npath = "speed"\nvalues = [4.0, 12.0]\n')
+    rows = sweep.run(spec, out=tmp_path / "dataset", processes=1)
+    text = write_report(tmp_path / "dataset", heatmap=("peak_suspension_travel_m", "speed", "robot.suspension.stiffness"),
+                        pareto=("peak_suspension_travel_m", "dlc_rms")).read_text()
+    assert f"| ok | {int((rows['status'] == 'ok').sum())} |" in text and "| total | 4 |" in text
+    values, _, agg = heatmap_table(rows, HeatMap("peak_suspension_travel_m", "speed", "robot.suspension.stiffness"))
+    assert agg == "max"
+    for _, r in rows[rows["status"] == "ok"].iterrows():  # one run per cell: the cell is that run's value
+        assert values.at[r[K], r[V]] == r["metric.peak_suspension_travel_m"]
+    assert (tmp_path / "dataset" / "heatmap_peak_suspension_travel_m_speed_robot-suspension-stiffness.png").is_file()
