@@ -593,6 +593,10 @@ def run(spec, out: str | os.PathLike | None = None, workers: int | None = None, 
         for stale in runs.glob(".*.tmp"):  # a kill's half-written row: the lock says no one writes it
             stale.unlink(missing_ok=True)
         done = _done(runs)
+        foreign = done - {t["run_id"] for t in tasks}
+        if foreign:
+            raise ParameterError("--out", str(out), f"holds {len(foreign)} runs that are not of this spec (e.g. "
+                                 f"{sorted(foreign)[0]}): did the base scenario {spec.base_path} change? Choose another --out")
         todo = [t for t in tasks if t["run_id"] not in done]
         _run_tasks(todo, runs, total=len(tasks), done=len(done & {t["run_id"] for t in tasks}),
                    workers=workers, scheduler=scheduler, processes=processes, progress=progress)
@@ -641,25 +645,62 @@ def _run_tasks(todo, runs: Path, *, total: int, done: int, workers, scheduler, p
             for task in todo:
                 record(execute(task))
             return
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
-        with ProcessPoolExecutor(max_workers=n) as pool:
-            futures = {pool.submit(execute, t): t for t in todo}
-            for fut in as_completed(futures):
-                try:
-                    row = fut.result()
-                except KeyboardInterrupt:
-                    raise
-                except BaseException as err:  # noqa: BLE001 (a worker killed by a signal: BrokenProcessPool)
-                    row = lost(futures[fut], err)
-                record(row)
+        _run_pool(todo, record, lost, n)
     finally:
         bar.close()
+
+
+def _run_pool(todo, record, lost, n: int) -> None:
+    """The tasks on a pool of ``n`` worker processes, at most ``2 n`` submitted at a time (so that a
+    stop cancels little, and a worker that dies leaves few suspects). A worker killed by a signal
+    breaks the pool: each run it held is run again alone, in a pool of its own; the one that breaks
+    that pool too is a ``failed`` row ("worker lost"); the sweep goes on in a new pool."""
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+
+    queue = list(reversed(todo))
+    while queue:
+        suspects, clean = [], False
+        pool = ProcessPoolExecutor(max_workers=n)
+        try:
+            pending: dict = {}
+            while queue or pending:
+                while queue and len(pending) < 2 * n:
+                    task = queue.pop()
+                    pending[pool.submit(execute, task)] = task
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in finished:
+                    task = pending.pop(fut)
+                    try:
+                        row = fut.result()
+                    except BrokenProcessPool:
+                        suspects.append(task)
+                        continue
+                    record(row)
+                if suspects:  # the pool is broken: every pending run comes back so
+                    for fut in wait(pending).done:
+                        task = pending.pop(fut)
+                        try:
+                            record(fut.result())
+                        except BrokenProcessPool:
+                            suspects.append(task)
+                    break
+            clean = not suspects
+        finally:  # a stop (Ctrl-C) or a broken pool: wait for nothing
+            pool.shutdown(wait=clean, cancel_futures=True)
+        for task in suspects:
+            with ProcessPoolExecutor(max_workers=1) as alone:
+                try:
+                    row = alone.submit(execute, task).result()
+                except BrokenProcessPool as err:
+                    row = lost(task, err)
+            record(row)
 
 
 def _run_dask(todo, record, lost, *, workers, scheduler) -> None:
     try:
         from distributed import Client, LocalCluster, as_completed
+        from distributed.scheduler import KilledWorker
     except ImportError:
         raise ParameterError("workers" if workers is not None else "scheduler", workers or scheduler,
                              "needs Dask: pip install \"dask[distributed]\"") from None
@@ -668,7 +709,7 @@ def _run_dask(todo, record, lost, *, workers, scheduler) -> None:
         if scheduler is not None:
             client = Client(scheduler)
         else:
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0")
             client = Client(cluster)
         try:
             futures = client.map(execute, todo, pure=False)
@@ -676,9 +717,7 @@ def _run_dask(todo, record, lost, *, workers, scheduler) -> None:
             for fut in as_completed(futures):
                 try:
                     row = fut.result()
-                except KeyboardInterrupt:
-                    raise
-                except BaseException as err:  # noqa: BLE001 (a worker lost: KilledWorker)
+                except KilledWorker as err:  # the run killed its workers (distributed.scheduler allowed-failures times)
                     row = lost(by_key[fut.key], err)
                 record(row)
         finally:

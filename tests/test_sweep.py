@@ -122,7 +122,7 @@ def test_dask_local_cluster_gives_the_rows_of_the_local_default(reference, tmp_p
     """Dask: the same 40 runs through a distributed.LocalCluster of 2 worker processes started
     here (``scheduler=`` its address) give the rows of the local default."""
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
         df = sweep.run(QUICK, out=tmp_path / "ds", scheduler=cluster.scheduler_address)
     _same_rows(df, reference)
 
@@ -172,6 +172,29 @@ def test_failed_runs_are_rows_and_the_others_complete(tmp_path, monkeypatch):
     assert again.loc[victim, "status"] == "failed"
     assert again.loc[victim, "message"] == "internal error: ZeroDivisionError: a bug"
     assert len(again) == 6
+
+
+def test_a_worker_killed_by_a_signal_is_its_runs_row(tmp_path, monkeypatch):
+    """A run whose worker process dies (SIGKILL from inside the run: the worker is forked with this
+    process's patched module) breaks the pool; that run becomes a failed row ("worker lost") and
+    every other run completes in a new pool, with the rows of a clean sweep."""
+    spec = _write_spec(tmp_path, '[[parameter]]\npath = "speed"\nvalues = [3.0, 4.0, 5.0, 6.0, 7.0, 8.0]\n')
+    clean = sweep.run(spec, out=tmp_path / "clean", processes=1).set_index("run_id")
+    victim = clean.index[2]
+    real = sweep.scenario_from_document
+
+    def deadly(document, base_path):
+        if sweep.run_id(document) == victim:
+            os.kill(os.getpid(), signal.SIGKILL)
+        return real(document, base_path)
+
+    monkeypatch.setattr(sweep, "scenario_from_document", deadly)
+    df = sweep.run(spec, out=tmp_path / "ds", processes=2).set_index("run_id")
+    assert sorted(df.index) == sorted(clean.index)
+    assert df.loc[victim, "status"] == "failed" and df.loc[victim, "message"].startswith("worker lost: BrokenProcessPool")
+    others = df.drop(index=victim)
+    assert (others["status"] == "ok").all()
+    _same_rows(others.reset_index(), clean.drop(index=victim).reset_index())
 
 
 def test_latin_hypercube_and_random_designs(tmp_path):
