@@ -25,9 +25,10 @@ Tire loads (the ``tire_force_W`` columns [N]: vertical, or along the terrain nor
 - ``lowest_tire_load_N`` [N]: the smallest tire force of any wheel at any sample (0: a wheel lifted).
 - ``static_tire_load_N_W`` [N]: the wheel's mean tire force over the run, taken as its static load.
 - ``dlc_W`` [-]: the wheel's dynamic load coefficient, the standard deviation of its tire force over
-  its static (mean) load: DLC = sigma(F) / mean(F) (Sweatman 1983; Cole & Cebon, "Truck suspension
-  design to minimize road damage", Proc. IMechE Part D 210, 1996, eq. 1: "the ratio of the RMS
-  dynamic tyre force to the static tyre force").
+  its static (mean) load: DLC = sigma(F) / mean(F), the coefficient of variation of the wheel load
+  (Sweatman, ARRB Special Report 27, 1983; as used by Cole & Cebon, "Truck suspension design to
+  minimize road damage", Proc. IMechE Part D 210, 1996: the RMS dynamic tyre force over the static
+  one; the paper's own wording and equation number were not retrieved here).
 - ``dlc_rms`` [-]: the largest ``dlc_W`` over the wheels (the RMS tire-load variation of the worst wheel).
 - ``dlc_peak_W`` [-]: the wheel's largest deviation from its static load over that load,
   ``max |F - mean(F)| / mean(F)``; ``dlc_peak`` [-]: the largest over the wheels.
