@@ -26,8 +26,9 @@ def test_gain_matches_table_3(weighting):
     the table is computed) is the tabulated factor to one unit of its third significant figure (measured:
     at most 0.7 unit, 0.09 dB; at the exact band centres 10^(n/10) up to 6 units: the table was computed
     at the nominal ones), but for Wd at 10 Hz, where the table prints 0.212 and the filter gives 0.2017:
-    that one is held to 0.5 dB. All are within +-1 dB, the tolerance of a type-1 instrument's weighting
-    in its nominal band (ISO 8041, which ISO 2631-1 clause 5.4 refers to for the instrumentation)."""
+    that one is held to 0.5 dB. All are within +-1 dB, the usual instrument tolerance on a weighting in
+    its nominal band (ISO 8041, the instrumentation standard of ISO 2631-1; its tolerance table was not
+    retrieved here: the one-unit check above is the binding one)."""
     g = iso2631.gain(weighting, F)
     table = TABLES[weighting]
     db = 20 * np.log10(g / table)
