@@ -84,6 +84,7 @@ import numpy as np
 from swmr.errors import ParameterError
 from swmr.params import WHEEL_NAMES
 
+
 def _point(point) -> np.ndarray:
     if point is None:
         return np.zeros(3)

@@ -69,7 +69,7 @@ def test_pure_sine_weighted_rms(weighting, fs):
     amplitude = 1.7
     for f in F[F < fs / 2]:
         duration = 100.0  # [s]: f T is an integer for every f of the table (0.63 Hz: 63 periods)
-        n = int(round(duration * fs))
+        n = round(duration * fs)
         t = np.arange(n) / fs
         x = amplitude * np.sin(2 * np.pi * f * t + 0.3)
         aw = iso2631.weighted_rms(x, fs, weighting)
