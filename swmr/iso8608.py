@@ -45,13 +45,23 @@ a short road) and the first ``length`` metres kept; ``numpy.random.default_rng(s
 them (same seed, same road).
 
 Between and outside the tracks. The road is stored as a :class:`swmr.terrain.Heightmap` (grid
-spacing ``dx`` along x) with a few lateral grid lines: at ``y = -track/2`` the right profile, at
-``y = +track/2`` the left profile, in between a quintic smoothstep blend of the two
-(``h = (1 - s(u)) h_R + s(u) h_L``, ``u = y / track + 1/2``, sampled at :data:`BLEND_CELLS`
-cells and interpolated bilinearly, so its lateral slope is nearly zero at the tracks), and
-constant outside them (the nearest track's profile) out to ``width / 2``. That surface is
-continuous and its slope bounded, but it is not a 2-D isotropic surface: a wheel between the
-tracks, or a path that turns, sees the blend, not a sample of the same spectrum.
+spacing ``dx`` along x, bilinear interpolation) on lateral grid lines out to ``width / 2``, two of
+them the tracks at ``y = -track/2`` (right) and ``y = +track/2`` (left). ``surface`` picks the
+heights between and outside the tracks:
+
+- ``"tracks"`` (default): the two profiles alone; in between a quintic smoothstep blend of the
+  two (``h = (1 - s(u)) h_R + s(u) h_L``, ``u = y / track + 1/2``, sampled at :data:`BLEND_CELLS`
+  cells, so its lateral slope is nearly zero at the tracks), outside them the nearest track's
+  profile. Continuous, slopes bounded, but not a sample of the spectrum: a wheel between the
+  tracks, or a path that turns, sees the blend.
+- ``"2d"``: a 2-D surface from the same spectrum, on lateral lines ``dy`` apart (or a little
+  closer, so that the tracks are lines). Per spatial frequency n_k the complex amplitudes of all
+  the lines are jointly Gaussian, line i and line j correlated by ``rho(n_k, |y_i - y_j|)``: the
+  spectral representation of the isotropic surface of Kamash & Robson, band-limited in n along x.
+  Every line has the PSD Gd(n), every pair of lines the isotropic coherence at their distance (the
+  two tracks as in the two-track model, but another draw of it), so a wheel anywhere on the grid,
+  and a turning path, sees one consistent random surface. ``correlation="correlated"`` makes
+  every line the same profile (a road level across), ``"independent"`` is refused.
 """
 
 from __future__ import annotations
@@ -83,6 +93,9 @@ ISO_BAND = (0.011, 2.83)
 
 CORRELATIONS = ("isotropic", "correlated", "independent")
 """The left-right coherence models (see the module docstring)."""
+
+SURFACES = ("tracks", "2d")
+"""How the heights between and outside the tracks are made (see the module docstring)."""
 
 BLEND_CELLS = 8
 """Lateral grid cells of the blend between the tracks."""
@@ -122,6 +135,23 @@ def isotropic_coherence(n, separation: float, waviness: float = 2.0):
     return isotropic_rho(n, separation, waviness) ** 2
 
 
+def _cholesky_psd(r: np.ndarray) -> np.ndarray:
+    """Lower Cholesky factors ``L`` (``L L^T = r``) of a stack of positive semi-definite matrices
+    ``r``, shape ``(c, m, m)``, with unit diagonal (correlation matrices), column by column
+    (Cholesky-Banachiewicz) in plain numpy, vectorized over the stack. A pivot below 1e-10 (a line
+    that is, to round-off, a combination of the previous ones) gets a zero column. Plain numpy,
+    not LAPACK: hundreds of small factorizations are cheaper here than the threaded LAPACK calls,
+    which stall on a loaded machine."""
+    c, m, _ = r.shape
+    low = np.zeros_like(r)
+    for j in range(m):
+        s = r[:, j:, j] - np.einsum("cik,ck->ci", low[:, j:, :j], low[:, j, :j])
+        ok = s[:, 0] > 1e-10
+        pivot = np.sqrt(np.where(ok, s[:, 0], 1.0))
+        low[:, j:, j] = np.where(ok[:, None], s / pivot[:, None], 0.0)
+    return low
+
+
 def _smoothstep5(u):
     return u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
 
@@ -146,6 +176,9 @@ class ISO8608Road(Heightmap):
         lead_in: Length [m] over which the profiles fade in from level 0 at ``start`` (a quintic
             smoothstep factor; 0: none), e.g. so that a robot starts on level ground.
         width: Lateral extent of the grid [m], centred on y = 0 (default ``track + 4``), > track.
+        surface: "tracks" (two profiles, blended between) or "2d" (a 2-D surface of the spectrum).
+        dy: Largest lateral grid spacing [m] of ``surface="2d"`` (cost ~ (width / dy)^3 per
+            frequency: 0.7 s for 200 m of the default road).
         mu: Tire-road friction coefficient [-].
 
     Attributes:
@@ -153,7 +186,7 @@ class ISO8608Road(Heightmap):
         road_class, gd_n0, waviness, seed, correlation, ...: As given (``parameters()``).
 
     Raises:
-        ParameterError: Naming the argument, for an unknown class or correlation, a length, dx,
+        ParameterError: Naming the argument, for an unknown class, correlation or surface, a length, dx,
             track or band out of range, dx too coarse for the band, or a grid too large
             (:data:`swmr.limits.MAX_HEIGHTMAP_CELLS`).
     """
@@ -161,7 +194,8 @@ class ISO8608Road(Heightmap):
     def __init__(self, road_class: str | None = "C", length: float = 100.0, seed: int = 0, *, dx: float = 0.05,
                  track: float = DEFAULT_TRACK, correlation: str = "isotropic", gd_n0: float | None = None,
                  waviness: float = 2.0, n_min: float = ISO_BAND[0], n_max: float = ISO_BAND[1],
-                 start: float = -10.0, lead_in: float = 0.0, width: float | None = None, mu: float = DEFAULT_MU):
+                 start: float = -10.0, lead_in: float = 0.0, width: float | None = None, surface: str = "tracks",
+                 dy: float = 0.1, mu: float = DEFAULT_MU):
         if gd_n0 is None:
             if not isinstance(road_class, str) or road_class.upper() not in ROAD_CLASSES:
                 raise ParameterError("road_class", road_class, f"must be one of {sorted(ROAD_CLASSES)} (ISO 8608), "
@@ -194,13 +228,25 @@ class ISO8608Road(Heightmap):
                                  f"{1.0 / (2.0 * n_max):.6g} [m] (n_max = {n_max} cycles/m below the grid's Nyquist)")
         if correlation not in CORRELATIONS:
             raise ParameterError("correlation", correlation, f"must be one of {list(CORRELATIONS)}")
+        if surface not in SURFACES:
+            raise ParameterError("surface", surface, f"must be one of {list(SURFACES)}")
+        if surface == "2d" and correlation == "independent":
+            raise ParameterError("correlation", correlation, "must be 'isotropic' or 'correlated' with surface = '2d' "
+                                 "(independent lines a few centimetres apart are no road)")
+        dy = validate.positive("dy", dy, "[m]")
         if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ParameterError("seed", seed, "must be an integer >= 0")
         nx = int(math.floor(length / dx + 1e-9)) + 1
         if nx < 2:
             raise ParameterError("length", length, f"must be at least dx = {dx} [m]")
         n_gen = max(nx - 1, int(math.ceil(1.0 / (n_min * dx))))
-        ny = BLEND_CELLS + 3
+        if surface == "tracks":
+            ny = BLEND_CELLS + 3
+        else:  # lateral lines dy apart or closer, two of them the tracks, out to width / 2 or a little beyond
+            inner = max(int(math.ceil(track / dy - 1e-9)), 1)
+            dy = track / inner
+            outer = max(int(math.ceil((width - track) / 2.0 / dy - 1e-9)), 1)
+            ny = inner + 2 * outer + 1
         if nx * ny > limits.MAX_HEIGHTMAP_CELLS or n_gen > limits.MAX_HEIGHTMAP_CELLS:
             raise ParameterError("length", length, f"with dx = {dx} m gives {max(nx * ny, n_gen)} grid points, more "
                                  f"than {limits.MAX_HEIGHTMAP_CELLS} (swmr.limits.MAX_HEIGHTMAP_CELLS)")
@@ -208,20 +254,26 @@ class ISO8608Road(Heightmap):
         self.road_class, self.gd_n0, self.waviness, self.seed = road_class, float(gd_n0), waviness, int(seed)
         self.length, self.dx, self.track, self.correlation = length, dx, track, correlation
         self.n_min, self.n_max, self.start, self.lead_in, self.width = n_min, n_max, start, lead_in, width
+        self.surface, self.dy = surface, (dy if surface == "2d" else None)
 
-        right, left = self._profiles(nx, n_gen)
         x = start + dx * np.arange(nx)
-        if lead_in > 0.0:
-            fade = _smoothstep5(np.clip((x - start) / lead_in, 0.0, 1.0))
-            right, left = right * fade, left * fade
-        self.right, self.left = right, left
+        fade = _smoothstep5(np.clip((x - start) / lead_in, 0.0, 1.0)) if lead_in > 0.0 else np.ones(nx)
         half = track / 2.0
-        u = np.linspace(0.0, 1.0, BLEND_CELLS + 1)
-        s = _smoothstep5(u)
-        y = np.concatenate([[-width / 2.0], -half + track * u, [width / 2.0]])
-        z = np.empty((nx, ny))
-        z[:, 1:-1] = (1.0 - s)[None, :] * right[:, None] + s[None, :] * left[:, None]
-        z[:, 0], z[:, -1] = right, left
+        if surface == "tracks":
+            right, left = self._profiles(nx, n_gen)
+            right, left = right * fade, left * fade
+            u = np.linspace(0.0, 1.0, BLEND_CELLS + 1)
+            s = _smoothstep5(u)
+            y = np.concatenate([[-width / 2.0], -half + track * u, [width / 2.0]])
+            z = np.empty((nx, ny))
+            z[:, 1:-1] = (1.0 - s)[None, :] * right[:, None] + s[None, :] * left[:, None]
+            z[:, 0], z[:, -1] = right, left
+        else:
+            y = -half - outer * dy + dy * np.arange(ny)
+            y[outer], y[outer + inner] = -half, half  # exactly (not rounded)
+            z = self._surface(nx, n_gen, y) * fade[:, None]
+            right, left = z[:, outer].copy(), z[:, outer + inner].copy()
+        self.right, self.left = right, left
         name = f"class {road_class}" if road_class else f"Gd(n0) = {gd_n0:.3g} m^3"
         super().__init__(x, y, z, source=f"ISO 8608 road ({name}, seed {seed})", mu=mu)
 
@@ -254,6 +306,32 @@ class ISO8608Road(Heightmap):
         idx = np.arange(nx) % n_gen  # nx - 1 <= n_gen: only the last point may wrap (periodic)
         return right[idx], left[idx]
 
+    def _surface(self, nx: int, n_gen: int, y: np.ndarray) -> np.ndarray:
+        """Heights [m], shape ``(nx, len(y))``, of the 2-D surface on the lateral lines ``y`` [m]
+        (see the module docstring): per spatial frequency n_k, the lines' complex amplitudes are
+        jointly Gaussian with covariance ``2 Gd(n_k) dn rho(n_k, |y_i - y_j|)``, drawn through the
+        Cholesky factor of that correlation matrix (positive semi-definite: rho is the Fourier
+        transform of the isotropic spectrum in the lateral wavenumber), :func:`_cholesky_psd`."""
+        rng = np.random.default_rng(self.seed)
+        k = np.arange(n_gen // 2 + 1)
+        dn = 1.0 / (n_gen * self.dx)
+        n = k * dn
+        ks = np.flatnonzero((n >= self.n_min) & (n <= self.n_max) & (k > 0) & (2 * k < n_gen))
+        amp = np.sqrt(displacement_psd(n[ks], self.gd_n0, self.waviness) * dn)
+        xi = rng.standard_normal((ks.size, y.size)) + 1j * rng.standard_normal((ks.size, y.size))
+        spectrum = np.zeros((k.size, y.size), dtype=complex)
+        if self.correlation == "correlated":
+            spectrum[ks] = (amp * xi[:, 0])[:, None]
+        else:
+            lag = np.abs(np.arange(y.size)[:, None] - np.arange(y.size)[None, :])  # the lines are dy apart
+            dy = (y[-1] - y[0]) / (y.size - 1)
+            for c in range(0, ks.size, 256):  # 256 correlation matrices at a time
+                rho = isotropic_rho(n[ks[c:c + 256], None], dy * np.arange(y.size), self.waviness)[:, lag]
+                root = _cholesky_psd(rho)
+                spectrum[ks[c:c + 256]] = amp[c:c + 256, None] * np.einsum("cij,cj->ci", root, xi[c:c + 256])
+        field = np.fft.irfft(spectrum * (n_gen / 2.0), n=n_gen, axis=0)
+        return field[np.arange(nx) % n_gen]
+
     def parameters(self) -> dict:
         """The arguments that rebuild this road (``ISO8608Road(**road.parameters())``)."""
         return {
@@ -261,7 +339,8 @@ class ISO8608Road(Heightmap):
             "track": self.track, "correlation": self.correlation,
             "gd_n0": None if self.road_class else self.gd_n0, "waviness": self.waviness,
             "n_min": self.n_min, "n_max": self.n_max, "start": self.start, "lead_in": self.lead_in,
-            "width": self.width, "mu": float(self.mu),
+            "width": self.width, "surface": self.surface, "dy": self.dy if self.surface == "2d" else 0.1,
+            "mu": float(self.mu),
         }
 
     def __repr__(self) -> str:

@@ -49,7 +49,7 @@ _TERRAIN = {
     "heightmap": {"kind", "file"},
     "iso8608": {
         "kind", "road_class", "gd_n0", "waviness", "length", "seed", "dx", "track", "correlation", "n_min", "n_max",
-        "start", "lead_in", "width", "mu",
+        "start", "lead_in", "width", "surface", "dy", "mu",
     },
 }
 """Terrain kind -> its keys; ``mu`` is the tire-road friction coefficient (a heightmap's comes
@@ -254,11 +254,12 @@ def _terrain(doc: _Doc, data: Any, base_dir: Path, default_kind: str = "paper"):
 
 def _iso8608(doc: _Doc, data: dict):
     """``[terrain] kind = "iso8608"``: :class:`swmr.iso8608.ISO8608Road`, its arguments by name
-    (``road_class`` a string, or ``gd_n0`` [m^3] instead; ``seed`` an integer; ``correlation`` a string)."""
+    (``road_class`` a string, or ``gd_n0`` [m^3] instead; ``seed`` an integer; ``correlation`` and
+    ``surface`` strings)."""
     from swmr.iso8608 import ISO8608Road
 
     args: dict[str, Any] = {}
-    for key in ("road_class", "correlation"):
+    for key in ("road_class", "correlation", "surface"):
         if key in data:
             if not isinstance(data[key], str):
                 raise doc.error(f"terrain.{key}", data[key], "must be a string")
@@ -268,7 +269,7 @@ def _iso8608(doc: _Doc, data: dict):
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise doc.error("terrain.seed", seed, "must be an integer >= 0")
         args["seed"] = seed
-    for key in _TERRAIN["iso8608"] - {"kind", "road_class", "correlation", "seed"}:
+    for key in _TERRAIN["iso8608"] - {"kind", "road_class", "correlation", "surface", "seed"}:
         if key in data:
             args[key] = _number(doc, data, key, "terrain")
     if "gd_n0" in args and "road_class" not in args:

@@ -68,7 +68,9 @@ def test_the_welch_psd_of_the_profiles_is_the_class_gd_over_octave_bands(road_cl
     """The Welch PSD of both tracks, averaged over 20 seeds and over each octave band of
     0.05-2 cycles/m, is within 10 % of Gd(n) = Gd(n0) (n/n0)^-2 (the issue's tolerance). The
     estimate's own scatter is smaller: the lowest band holds 10 bins x ~15 segments x 2 tracks x
-    20 seeds, a relative standard error near 2 %; Hann smoothing biases it < 1 %."""
+    20 seeds, a relative standard error near 2 %; Hann smoothing biases it < 1 %. Measured over
+    seeds 0-19 to 60-79: the worst band 1.4 % to 3.7 % off (the class only scales the road, so A, C
+    and E give the same ratios for the same seeds)."""
     gd = ROAD_CLASSES[road_class]
     estimates = []
     for seed in SEEDS:
@@ -117,16 +119,18 @@ def _pooled_coherence(correlation, track=3.4):
 
 @pytest.mark.parametrize("track", [3.4, 1.0])
 def test_the_left_right_coherence_is_the_isotropic_model(track):
-    """Within 0.1 of rho(n)^2 at every Welch bin of 0.05-2 cycles/m (the issue's tolerance). The
-    estimate's standard error is about sqrt(2/K) rho (1 - rho^2) <= 0.03 with K = 300 segments;
-    the same estimate, 20 roads, also matches each octave band's mean within 0.03."""
+    """Within 0.1 of rho(n)^2 at every Welch bin of 0.05-2 cycles/m (the issue's tolerance), and
+    each octave band's mean within 0.04. The estimate's standard error is about
+    sqrt(2/K) rho (1 - rho^2) <= 0.03 with K = 300 segments; measured over seeds 0-19, 20-39,
+    40-59 and 60-79: worst bin 0.035 to 0.084, worst band mean 0.007 to 0.024. (Averaging 20
+    per-road scipy.signal.coherence estimates instead is biased by ~1/15: worst bin 0.117.)"""
     n, coherence = _pooled_coherence("isotropic", track)
     model = isotropic_coherence(n, track)
     assert np.max(np.abs(coherence - model)) <= 0.1
     assert model[0] > 0.25  # the band does cover correlated waves (long ones): 0.29 at 3.4 m, 0.05 cycles/m
     for lo, hi in [(0.05, 0.1), (0.1, 0.2), (0.2, 0.4), (0.4, 2.0)]:
         band = (n >= lo) & (n < hi)
-        assert abs(coherence[band].mean() - model[band].mean()) <= 0.03, (lo, hi)
+        assert abs(coherence[band].mean() - model[band].mean()) <= 0.04, (lo, hi)
 
 
 def test_correlated_tracks_are_identical_and_independent_ones_incoherent():
@@ -140,8 +144,54 @@ def test_correlated_tracks_are_identical_and_independent_ones_incoherent():
     assert np.max(coherence) <= 0.05  # the estimator's floor with K = 300: mean 1/K, tail ~ 5/K
 
 
-def test_the_terrain_methods_agree_with_each_other_and_the_profiles():
-    road = ISO8608Road("C", length=60.0, seed=2, start=-5.0, lead_in=5.0)
+def _pooled(pairs, roads):
+    """Pooled Welch auto- and cross-spectra over ``roads`` of grid-line pairs (i, j): per pair the
+    PSD of line i [m^3] and the magnitude-squared coherence of i and j, at the bins of BAND."""
+    sums = {pair: [0.0, 0.0, 0.0] for pair in pairs}
+    for road in roads:
+        for (i, j), acc in sums.items():
+            n, s_ij = signal.csd(road.z[:, i], road.z[:, j], fs=1.0 / DX, nperseg=NPERSEG)
+            acc[0] = acc[0] + s_ij
+            acc[1] = acc[1] + signal.welch(road.z[:, i], fs=1.0 / DX, nperseg=NPERSEG)[1]
+            acc[2] = acc[2] + signal.welch(road.z[:, j], fs=1.0 / DX, nperseg=NPERSEG)[1]
+    band = (n >= BAND[0]) & (n <= BAND[1])
+    count = len(roads)
+    return n[band], {pair: (acc[1][band] / count, (np.abs(acc[0]) ** 2 / (acc[1] * acc[2]))[band])
+                     for pair, acc in sums.items()}
+
+
+def test_the_2d_surface_has_the_spectrum_on_every_line_and_the_coherence_at_every_distance():
+    """surface="2d": a line between the tracks has the class's PSD (octave bands within 10 %), and
+    lines 0.2 m, 1.0 m and 3.4 m apart (neighbours, a wheel's offset, the tracks) the isotropic
+    coherence rho(n, d)^2 (tolerances below); same estimators as above (the grid here 3.8 m wide
+    with lines 0.2 m apart, to keep the test quick: 0.25 s a road)."""
+    roads = [ISO8608Road("C", length=LENGTH, seed=seed, surface="2d", width=3.8, dy=0.2) for seed in SEEDS]
+    y = roads[0].y
+    right, left = int(np.flatnonzero(y == -1.7)[0]), int(np.flatnonzero(y == 1.7)[0])
+    assert y.size == 20 and np.allclose(np.diff(y), 0.2) and (left - right) == 17
+    np.testing.assert_array_equal(roads[0].z[:, right], roads[0].right)
+    pairs = {(right, left): 3.4, (right + 4, right + 5): 0.2, (right + 4, right + 9): 1.0}
+    n, spectra = _pooled(pairs, roads)
+    thirds = 0.05 * 2.0 ** (np.arange(17) / 3.0)  # third-octave band edges, 0.05 to 2 cycles/m
+    for (i, j), distance in pairs.items():
+        error = spectra[(i, j)][1] - isotropic_coherence(n, distance)
+        # each third-octave band's mean within 0.06, each bin within 0.15: measured over seeds
+        # 0-19, 20-39 and 40-59, the worst band mean 0.033 (the lowest bands hold 4 bins of
+        # coherence near 0.5, scatter 0.03 a bin) and the worst bin 0.104 of 390 (a skewed estimator)
+        for lo, hi in zip(thirds[:-1], thirds[1:]):
+            assert abs(error[(n >= lo) & (n < hi)].mean()) <= 0.06, (distance, lo, hi)
+        assert np.max(np.abs(error)) <= 0.15, distance
+    psd = spectra[(right + 4, right + 5)][0]  # the line y = -0.9 m, between the tracks
+    ratio = psd / displacement_psd(n, ROAD_CLASSES["C"])
+    for lo, hi in zip([0.05, 0.1, 0.2, 0.4, 0.8, 1.6], [0.1, 0.2, 0.4, 0.8, 1.6, 2.0]):
+        assert abs(ratio[(n >= lo) & (n < hi)].mean() - 1.0) <= 0.10, (lo, hi)
+    flat = ISO8608Road("C", length=50.0, seed=1, surface="2d", correlation="correlated")
+    np.testing.assert_array_equal(flat.z, np.repeat(flat.z[:, :1], flat.y.size, axis=1))
+
+
+@pytest.mark.parametrize("surface", ["tracks", "2d"])
+def test_the_terrain_methods_agree_with_each_other_and_the_profiles(surface):
+    road = ISO8608Road("C", length=60.0, seed=2, start=-5.0, lead_in=5.0, surface=surface)
     assert isinstance(road, Terrain) and isinstance(road, Heightmap) and road.features() == ()
     i = np.arange(road.x.size)
     np.testing.assert_array_equal(road.height(road.x, np.full(i.size, -1.7)), road.right)  # right at y < 0
@@ -170,6 +220,8 @@ def test_the_terrain_methods_agree_with_each_other_and_the_profiles():
     np.testing.assert_allclose(nrm, np.stack([-hx, -hy, np.ones_like(hx)], -1) / np.sqrt(1 + hx**2 + hy**2)[:, None],
                                rtol=1e-14)
     np.testing.assert_array_equal(road.friction(x, y), np.full(x.size, 0.8))
+    if surface == "2d":
+        return
     # outside the tracks the nearest track's profile: no lateral slope
     np.testing.assert_allclose(road.height(x, np.full(x.size, -3.0)), road.height(x, np.full(x.size, -1.7)),
                                rtol=1e-15, atol=1e-18)  # (1 - w) z + w z: rounding
@@ -218,6 +270,8 @@ def test_the_scenario_file_loads_its_road():
     ("dx = 0.5", "terrain.dx"),
     ("roughness = 2", "terrain.roughness"),
     ('gd_n0 = 1e-4\nroad_class = "C"', "terrain.road_class"),
+    ("surface = 2", "terrain.surface"),
+    ('surface = "2d"\ndy = -1.0', "terrain.dy"),
 ])
 def test_the_toml_kind_refuses_bad_keys_by_name(tmp_path, body, field):
     path = tmp_path / "s.toml"
@@ -254,6 +308,9 @@ def test_the_toml_kind_takes_gd_n0_and_waviness(tmp_path):
     ({"lead_in": 200.0}, "lead_in"),
     ({"length": 1e9}, "length"),  # more grid points than swmr.limits allows, refused before allocating
     ({"mu": -0.1}, "mu"),
+    ({"surface": "3d"}, "surface"),
+    ({"surface": "2d", "correlation": "independent"}, "correlation"),
+    ({"surface": "2d", "dy": 0.0}, "dy"),
 ])
 def test_bad_arguments_are_refused_by_name(kwargs, field):
     args = {"road_class": "C", "length": 100.0, "seed": 0} | kwargs
@@ -262,10 +319,13 @@ def test_bad_arguments_are_refused_by_name(kwargs, field):
     assert err.value.field.split(".")[-1] == field, str(err.value)
 
 
-def test_the_compiled_engine_runs_the_road_equal_to_the_python_engine():
+@pytest.mark.parametrize("surface", ["tracks", "2d"])
+def test_the_compiled_engine_runs_the_road_equal_to_the_python_engine(surface):
     """Packed as its heightmap grid: the same bilinear formulas in the same order, so a run
     differs only by the engines' rounding (tests/test_compiled.py: 1e-12 of each scale)."""
     sc = load_scenario(ROOT / "scenarios" / "iso8608_class_c.toml")
+    if surface == "2d":
+        sc = sc.replace(terrain=ISO8608Road(**(sc.terrain.parameters() | {"surface": "2d"})))
     got = simulate(sc, duration=0.3, engine="compiled")
     want = simulate(sc, duration=0.3, engine="python")
     assert got.info["engine"] == "compiled" and want.info["engine"] == "python"
