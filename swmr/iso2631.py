@@ -1,7 +1,8 @@
 """ISO 2631-1 frequency weightings Wk (vertical) and Wd (horizontal), and the weighted RMS.
 
 The weightings are the analogue filters of ISO 2631-1:1997 Annex A (Table A.2; the same
-parameters are in ISO 8041:2005 Table 3.1), the product of four parts, with ``p = j 2 pi f``
+parameters are in ISO 8041:2005, as reproduced in the Larson Davis HVM200 reference manual's
+Table 3.1, "source: ISO 8041"), the product of four parts, with ``p = j 2 pi f``
 and ``w_i = 2 pi f_i``:
 
 - band-limiting high pass (2nd-order Butterworth): ``H_h = 1 / (1 + sqrt(2) w1 / p + (w1 / p)^2)``;
@@ -62,7 +63,7 @@ PARAMETERS: dict[str, dict[str, float]] = {
     "Wd": {"f1": 0.4, "f2": 100.0, "f3": 2.0, "f4": 2.0, "Q4": 0.63, "f5": math.inf, "Q5": 1.0, "f6": math.inf,
            "Q6": 1.0},
 }
-"""ISO 2631-1:1997 Table A.2 (ISO 8041:2005 Table 3.1): frequencies [Hz] and quality factors [-]
+"""ISO 2631-1:1997 Table A.2 (and ISO 8041:2005): frequencies [Hz] and quality factors [-]
 of the weightings; Q1 = Q2 = 1/sqrt(2) (Butterworth band limits); f5 = f6 = inf: no upward step."""
 
 
