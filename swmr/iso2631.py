@@ -28,9 +28,9 @@ Digital realization: the analogue response is applied **in the frequency domain*
 complex ``H(j 2 pi f_k)`` at each bin ``f_k = k fs / N`` and transformed back. Below the Nyquist
 frequency ``fs / 2`` the weighting is therefore exact (no bilinear warping), and nothing above it
 exists in a sampled record: at the default output rate of 100 Hz the weighted band covers
-``1 / T`` (T the record's length) to 50 Hz, which holds the whole of Wk's and Wd's pass bands
-(the Wk factor is 0.246 at 50 Hz and falls as 1/f above; the robot's content above 50 Hz,
-if any, is not in the 100 Hz record at all and is not weighted). The transform is circular: the
+``1 / T`` (T the record's length) to 50 Hz, which holds the peaks of Wk (4-8 Hz) and Wd (1-2 Hz);
+Table 3's 63 and 80 Hz bands (Wk 0.186, 0.132) are outside it: the robot's content there, if any,
+is not in a 100 Hz record at all and is not weighted. The transform is circular: the
 record is taken as one period of a periodic signal. The band-limiting high pass removes the mean,
 and a record of a few seconds or more makes the wrap-around's effect small; a pure sine with an
 integer number of periods in the record is weighted exactly.

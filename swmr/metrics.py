@@ -59,7 +59,8 @@ Ride comfort, ISO 2631-1:1997 (:mod:`swmr.iso2631`), at ``point``:
 - ``aw_x``, ``aw_y`` [m/s^2]: the Wd-weighted RMS of the point's acceleration along the base's x
   (forward) and y (left) axes; ``aw_z`` [m/s^2]: the Wk-weighted RMS along the base's z axis (up).
 - ``aw_total`` [m/s^2]: the point vibration total value ``sqrt(aw_x^2 + aw_y^2 + aw_z^2)``
-  (ISO 2631-1 eq. 9 with the comfort multiplying factors k = 1 of its 8.2.3).
+  (ISO 2631-1:1997 6.5, the vibration total value, with k = 1 on every axis: its comfort factors for
+  the seat surface's translational axes, clause 8).
 - The acceleration is the point's kinematic acceleration (gravity is not added: not an
   accelerometer's specific force), in the world frame ``a_p = a_o + alpha x r + omega x (omega x r)``,
   given by its components on the base's axes, which move with the rider as ISO 2631-1's
@@ -67,7 +68,8 @@ Ride comfort, ISO 2631-1:1997 (:mod:`swmr.iso2631`), at ``point``:
   components are ``B_a_p = a_lin + w x v_lin + a_ang x r + w x (w x r)``, ``v = [v_lin; w]``,
   ``a = [a_lin; a_ang]`` the base part of ``v`` and ``a``, ``r`` the point in base coordinates.
 - The record is weighted in the frequency domain at its own sample rate (100 Hz by default: the
-  band up to 50 Hz, all of Wk's and Wd's pass band; see :mod:`swmr.iso2631`). A record whose
+  band up to 50 Hz, which holds the peaks of Wk and Wd; Table 3's 63 and 80 Hz bands, weighted 0.19
+  and below, are outside it; see :mod:`swmr.iso2631`). A record whose
   samples are not uniformly spaced (to 1e-9 relative) is first interpolated linearly onto a
   uniform grid of as many samples. NaN with fewer than 2 samples.
 - ``aw_band_hz`` [Hz]: the top of the weighted band, the record's Nyquist frequency ``fs / 2``
