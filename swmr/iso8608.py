@@ -61,7 +61,10 @@ heights between and outside the tracks:
   Every line has the PSD Gd(n), every pair of lines the isotropic coherence at their distance (the
   two tracks as in the two-track model, but another draw of it), so a wheel anywhere on the grid,
   and a turning path, sees one consistent random surface. ``correlation="correlated"`` makes
-  every line the same profile (a road level across), ``"independent"`` is refused.
+  every line the same profile (a road level across), ``"independent"`` is refused. The band
+  limits are those of the x direction: along a path at an angle theta to x, the band generated is
+  [n_min, n_max] / cos(theta) (for the heading changes of a manoeuvre, theta < 20 deg, at most 6 %
+  higher); lateral wavelengths shorter than about 2 dy are smoothed by the bilinear grid.
 """
 
 from __future__ import annotations
@@ -142,7 +145,7 @@ def _cholesky_psd(r: np.ndarray) -> np.ndarray:
     that is, to round-off, a combination of the previous ones) gets a zero column. Plain numpy,
     not LAPACK: hundreds of small factorizations are cheaper here than the threaded LAPACK calls,
     which stall on a loaded machine."""
-    c, m, _ = r.shape
+    m = r.shape[-1]
     low = np.zeros_like(r)
     for j in range(m):
         s = r[:, j:, j] - np.einsum("cik,ck->ci", low[:, j:, :j], low[:, j, :j])
@@ -178,7 +181,7 @@ class ISO8608Road(Heightmap):
         width: Lateral extent of the grid [m], centred on y = 0 (default ``track + 4``), > track.
         surface: "tracks" (two profiles, blended between) or "2d" (a 2-D surface of the spectrum).
         dy: Largest lateral grid spacing [m] of ``surface="2d"`` (cost ~ (width / dy)^3 per
-            frequency: 0.7 s for 200 m of the default road).
+            frequency: 0.13 s for 200 m of the default road, 75 lines).
         mu: Tire-road friction coefficient [-].
 
     Attributes:
@@ -236,16 +239,22 @@ class ISO8608Road(Heightmap):
         dy = validate.positive("dy", dy, "[m]")
         if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ParameterError("seed", seed, "must be an integer >= 0")
-        nx = int(math.floor(length / dx + 1e-9)) + 1
+        if length / dx > limits.MAX_HEIGHTMAP_CELLS:
+            raise ParameterError("length", length, f"with dx = {dx} m gives more than {limits.MAX_HEIGHTMAP_CELLS} "
+                                 "grid points (swmr.limits.MAX_HEIGHTMAP_CELLS)")
+        if 1.0 / (n_min * dx) > limits.MAX_HEIGHTMAP_CELLS:
+            raise ParameterError("n_min", n_min, f"with dx = {dx} m needs more than {limits.MAX_HEIGHTMAP_CELLS} points "
+                                 "a profile (its longest wave 1 / n_min; swmr.limits.MAX_HEIGHTMAP_CELLS)")
+        nx = math.floor(length / dx + 1e-9) + 1
         if nx < 2:
             raise ParameterError("length", length, f"must be at least dx = {dx} [m]")
-        n_gen = max(nx - 1, int(math.ceil(1.0 / (n_min * dx))))
+        n_gen = max(nx - 1, math.ceil(1.0 / (n_min * dx)))
         if surface == "tracks":
             ny = BLEND_CELLS + 3
         else:  # lateral lines dy apart or closer, two of them the tracks, out to width / 2 or a little beyond
-            inner = max(int(math.ceil(track / dy - 1e-9)), 1)
+            inner = max(math.ceil(track / dy - 1e-9), 1)
             dy = track / inner
-            outer = max(int(math.ceil((width - track) / 2.0 / dy - 1e-9)), 1)
+            outer = max(math.ceil((width - track) / 2.0 / dy - 1e-9), 1)
             ny = inner + 2 * outer + 1
         if nx * ny > limits.MAX_HEIGHTMAP_CELLS or n_gen > limits.MAX_HEIGHTMAP_CELLS:
             raise ParameterError("length", length, f"with dx = {dx} m gives {max(nx * ny, n_gen)} grid points, more "

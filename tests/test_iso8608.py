@@ -7,6 +7,7 @@ tolerances are set from the estimators' statistics (comments at each)."""
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
@@ -16,7 +17,13 @@ from scipy import integrate, signal
 
 from swmr.errors import ParameterError
 from swmr.iso8608 import (
-    ISO_BAND, N0, ROAD_CLASSES, angular_gd, displacement_psd, isotropic_coherence, isotropic_rho,
+    ISO_BAND,
+    N0,
+    ROAD_CLASSES,
+    angular_gd,
+    displacement_psd,
+    isotropic_coherence,
+    isotropic_rho,
 )
 from swmr.scenario_file import load_scenario, load_terrain
 from swmr.simulate import simulate
@@ -55,10 +62,12 @@ def test_the_isotropic_coherence_is_the_integral_of_the_isotropic_spectrum(wavin
     """rho(n) = int cos(2 pi m b) S(n, m) dm / int S(n, m) dm for the isotropic 2-D spectrum
     S ~ (n^2 + m^2)^-(w + 1)/2 (Kamash & Robson 1978), by quadrature (QAWF for the cosine
     weight), against the closed form with the Bessel function K_nu; 1e-7 is quad's accuracy."""
+    def spectrum(m, n):
+        return (n * n + m * m) ** (-(waviness + 1.0) / 2.0)
+
     for n in (0.01, 0.05, 0.1, 0.3, 1.0):
-        spectrum = lambda m: (n * n + m * m) ** (-(waviness + 1.0) / 2.0)  # noqa: E731
-        cross = integrate.quad(spectrum, 0.0, np.inf, weight="cos", wvar=2 * math.pi * separation)[0]
-        auto = integrate.quad(spectrum, 0.0, np.inf)[0]
+        cross = integrate.quad(spectrum, 0.0, np.inf, args=(n,), weight="cos", wvar=2 * math.pi * separation)[0]
+        auto = integrate.quad(spectrum, 0.0, np.inf, args=(n,))[0]
         assert isotropic_rho(n, separation, waviness) == pytest.approx(cross / auto, abs=1e-7)
     assert isotropic_rho(0.0, separation, waviness) == 1.0
 
@@ -80,7 +89,7 @@ def test_the_welch_psd_of_the_profiles_is_the_class_gd_over_octave_bands(road_cl
             estimates.append(p)
     ratio = np.mean(estimates, axis=0) / np.where(n > 0, displacement_psd(np.maximum(n, 1e-9), gd), np.inf)
     edges = [0.05, 0.1, 0.2, 0.4, 0.8, 1.6, 2.0]
-    for lo, hi in zip(edges[:-1], edges[1:]):
+    for lo, hi in itertools.pairwise(edges):
         band = (n >= lo) & (n < hi)
         assert abs(ratio[band].mean() - 1.0) <= 0.10, (road_class, lo, hi, ratio[band].mean())
     # the variance is the integral of Gd over ISO 8608's band (what the harmonics hold)
@@ -178,7 +187,7 @@ def test_the_2d_surface_has_the_spectrum_on_every_line_and_the_coherence_at_ever
         # each third-octave band's mean within 0.06, each bin within 0.15: measured over seeds
         # 0-19, 20-39 and 40-59, the worst band mean 0.033 (the lowest bands hold 4 bins of
         # coherence near 0.5, scatter 0.03 a bin) and the worst bin 0.104 of 390 (a skewed estimator)
-        for lo, hi in zip(thirds[:-1], thirds[1:]):
+        for lo, hi in itertools.pairwise(thirds):
             assert abs(error[(n >= lo) & (n < hi)].mean()) <= 0.06, (distance, lo, hi)
         assert np.max(np.abs(error)) <= 0.15, distance
     psd = spectra[(right + 4, right + 5)][0]  # the line y = -0.9 m, between the tracks
@@ -308,6 +317,7 @@ def test_the_toml_kind_takes_gd_n0_and_waviness(tmp_path):
     ({"lead_in": 200.0}, "lead_in"),
     ({"length": 1e9}, "length"),  # more grid points than swmr.limits allows, refused before allocating
     ({"mu": -0.1}, "mu"),
+    ({"n_min": 1e-300}, "n_min"),
     ({"surface": "3d"}, "surface"),
     ({"surface": "2d", "correlation": "independent"}, "correlation"),
     ({"surface": "2d", "dy": 0.0}, "dy"),
