@@ -337,6 +337,7 @@ class ResultWriter:
         self.stats = ChannelStats()
         self.stability = StabilityStats()
         self.metrics: MetricsAccumulator | None = None  # summary.json's "metrics" (swmr.metrics), from the first block
+        self._metrics_error: str | None = None  # why the metrics could not be computed (the files are written anyway)
         self._plot: list[pd.DataFrame] = []
         self._plot_rows, self._stride, self._last_row = 0, 1, None
         self._extras: list[str] = []
@@ -478,10 +479,14 @@ class ResultWriter:
         keep = [k for k, c in enumerate(self.columns) if c != "t" and c not in TEXT_COLUMNS]
         self.stats.update(cols, table[:, keep])
         self.stability.update(self.columns, table)
-        self.metrics = self.metrics or MetricsAccumulator(self.params)
-        nq, nv = self._nq, self._nv
-        self.metrics.update(state[:, 0], state[:, 1:1 + nq], state[:, 1 + nq:1 + nq + nv], state[:, 1 + nq + nv:],
-                            self.columns, table)
+        if self._metrics_error is None:
+            try:
+                self.metrics = self.metrics or MetricsAccumulator(self.params)
+                nq, nv = self._nq, self._nv
+                self.metrics.update(state[:, 0], state[:, 1:1 + nq], state[:, 1 + nq:1 + nq + nv],
+                                    state[:, 1 + nq + nv:], self.columns, table)
+            except Exception as err:  # noqa: BLE001 - a metric must never cost the run its files
+                self._metrics_error = f"{type(err).__name__}: {err}"
         self._keep_for_plot(table)
         if not self.rows:
             self._t0 = float(state[0, 0])
@@ -590,7 +595,16 @@ class ResultWriter:
             channels = empty_channels(self.columns)
         return {"scenario": self.scenario_name, "duration": duration, "samples": int(self.rows), **info,
                 "channels": channels, **self.stability.section(),
-                "metrics": self.metrics.values() if self.metrics is not None else {}}
+                "metrics": self._metrics_section()}
+
+    def _metrics_section(self) -> dict:
+        """summary.json's ``metrics``: :func:`swmr.metrics.run_metrics`'s values, or ``{"error": why}``."""
+        if self._metrics_error is not None:
+            return {"error": self._metrics_error}
+        try:
+            return self.metrics.values() if self.metrics is not None else {}
+        except Exception as err:  # noqa: BLE001 - as in _flush: the files come first
+            return {"error": f"{type(err).__name__}: {err}"}
 
     def _no_samples(self) -> None:
         if self.columns is None:  # checked outside _guarded: no fallback would do better

@@ -272,3 +272,19 @@ def test_streamed_cli_summary_has_the_api_metrics(tmp_path, monkeypatch):
     m = run_metrics(simulate(swmr.Scenario.paper(), duration=0.5))
     assert streamed == {k: (None if math.isnan(x) else x) for k, x in m.items()}
     assert streamed["min_wheels_in_contact"] == 4.0 and streamed["aw_z"] > 0.0
+
+
+def test_a_metric_that_fails_costs_the_result_nothing(tmp_path, monkeypatch):
+    """A metrics error is written into summary.json's metrics section; every file is still saved
+    and the result reloads (a metric must never lose a run)."""
+    from swmr import result_writer
+
+    def broken(self, *args, **kwargs):
+        raise RuntimeError("a broken metric")
+
+    monkeypatch.setattr(result_writer.MetricsAccumulator, "update", broken)
+    res = simulate(Scenario.paper(), duration=0.2)
+    out = res.save(tmp_path / "r")
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["metrics"] == {"error": "RuntimeError: a broken metric"}
+    assert len(Result.load(out)) == len(res)
