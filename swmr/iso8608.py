@@ -279,7 +279,8 @@ class ISO8608Road(Heightmap):
             z[:, 0], z[:, -1] = right, left
         else:
             y = -half - outer * dy + dy * np.arange(ny)
-            y[outer], y[outer + inner] = -half, half  # exactly (not rounded)
+            y[outer], y[outer + inner] = -half, half  # exactly (not rounded), and the edges symmetric
+            y[0], y[-1] = -(half + outer * dy), half + outer * dy
             z = self._surface(nx, n_gen, y) * fade[:, None]
             right, left = z[:, outer].copy(), z[:, outer + inner].copy()
         self.right, self.left = right, left
