@@ -31,7 +31,11 @@ follows from ``integral_0^inf cos(a m) (m^2 + n^2)**-(nu + 1/2) dm``
 ``= sqrt(pi) / Gamma(nu + 1/2) * (a / 2n)**nu K_nu(a n)`` (Gradshteyn & Ryzhik 3.771.2)
 divided by its value at a = 0. The magnitude-squared coherence that ``scipy.signal.coherence``
 estimates is ``rho(n)**2`` (:func:`isotropic_coherence`). ``correlation="correlated"`` gives two
-identical tracks (rho = 1), ``"independent"`` two independent ones (rho = 0).
+identical tracks (rho = 1), ``"independent"`` two independent ones (rho = 0). (Chrono::Vehicle's
+correlated presets use instead the empirical fit of Ammon & Bormann,
+``(1 + (Omega b**a / Omega_p)**w)**-p`` with per-class constants; measured coherences fit it better
+than the isotropic model (Kropac & Mucka's survey of 3492 records), which is the one with no
+fitted constant: it follows from the PSD and isotropy alone, Dodds & Robson 1973.)
 
 Synthesis. Each track is a sum of harmonics on the FFT grid ``n_k = k / L_gen`` (spectral
 representation, e.g. Cebon 1999, *Handbook of Vehicle-Road Interaction*, ch. 2): the right
