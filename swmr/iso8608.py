@@ -34,7 +34,8 @@ estimates is ``rho(n)**2`` (:func:`isotropic_coherence`). ``correlation="correla
 identical tracks (rho = 1), ``"independent"`` two independent ones (rho = 0). (Chrono::Vehicle's
 correlated presets use instead the empirical fit of Ammon & Bormann,
 ``(1 + (Omega b**a / Omega_p)**w)**-p`` with per-class constants; measured coherences fit it better
-than the isotropic model (Kropac & Mucka's survey of 3492 records), which is the one with no
+than the isotropic model ("Model of coherence function of road unevenness in parallel tracks for
+vehicle simulation", a fit to 3492 road records), but the isotropic model is the one with no
 fitted constant: it follows from the PSD and isotropy alone, Dodds & Robson 1973.)
 
 Synthesis. Each track is a sum of harmonics on the FFT grid ``n_k = k / L_gen`` (spectral
