@@ -41,8 +41,10 @@ writes it. A failed run (diverged, physically invalid, stopped, a refused step o
 other exception in the worker) is a row with its status and message; it never stops the sweep.
 
 Where the runs go: by default worker processes on this machine
-(:class:`concurrent.futures.ProcessPoolExecutor`; measured faster than Dask's local cluster at
-this job size, ``benchmarks/bench_sweep.py``); ``workers=N`` starts a
+(:class:`concurrent.futures.ProcessPoolExecutor`): measured by ``benchmarks/bench_sweep.py`` on 2
+cores, 40 runs of 0.2 s took 0.54 s on 2 local processes, 0.72 s on a running Dask LocalCluster of
+2 workers and 2.97 s with a LocalCluster started for them; 32 runs of 60 s 13.7 s (1.84x one
+process), 14.1 s and 16.7 s. ``workers=N`` starts a
 ``distributed.LocalCluster`` of N worker processes; ``scheduler="tcp://host:port"`` uses an
 existing Dask cluster (its workers need swmr and the scenario's files at the same paths). The
 rows do not depend on which ran them (only ``wall_time_s`` does).
