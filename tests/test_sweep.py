@@ -197,6 +197,21 @@ def test_a_worker_killed_by_a_signal_is_its_runs_row(tmp_path, monkeypatch):
     _same_rows(others.reset_index(), clean.drop(index=victim).reset_index())
 
 
+def test_road_class_sweep_scales_the_response_by_the_class_step(tmp_path):
+    """``terrain.road_class`` on the ISO 8608 road: one class up multiplies Gd(n0) by 4 (ISO 8608
+    Table 1), i.e. the same seed's profile by 2; the robot is linear at these amplitudes, so the
+    suspension travel and the tire-load variation double from class B to C to D. Tolerance 2%:
+    the measured departure from linearity is <= 1% up to class D at 4 m/s (2% at class E)."""
+    spec = tmp_path / "roads.toml"
+    spec.write_text(f'[base]\nscenario = "{ROOT / "scenarios" / "iso8608_class_c.toml"}"\nduration_s = 2.0\n'
+                    '[[parameter]]\npath = "terrain.road_class"\nvalues = ["B", "C", "D"]\n')
+    df = sweep.run(spec, out=tmp_path / "ds", processes=1).set_index("param.terrain.road_class")
+    assert (df["status"] == "ok").all()
+    for metric in ("metric.peak_suspension_travel_m", "metric.dlc_rms"):
+        for low, high in (("B", "C"), ("C", "D")):
+            assert df.loc[high, metric] / df.loc[low, metric] == pytest.approx(2.0, rel=0.02), (metric, low, high)
+
+
 def test_latin_hypercube_and_random_designs(tmp_path):
     """lhs: every one of the n equal strata of each parameter holds exactly one point (the Latin
     property, counted here), within [low, high]; the same seed gives the same points, another
