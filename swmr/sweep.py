@@ -6,6 +6,7 @@ A sweep spec (TOML, see ``scenarios/sweeps/``)::
     samples = 40                   # random / lhs: number of runs
     seed = 1                       # random / lhs: the draw's seed
     engine = "compiled"            # optional: swmr.simulate.simulate's engine
+    series = false                 # optional: also write each run's time series
 
     [base]
     scenario = "../paper.toml"     # relative to the spec file
@@ -27,6 +28,9 @@ Every run is keyed by ``run_id``: the first 16 hex digits of the SHA-256 of its 
 document as canonical JSON (sorted keys, no spaces). The dataset ``DATASET/``:
 
 - ``spec.toml``: the spec as given;
+- ``series/<run_id>.parquet`` (with ``series = true`` in the spec): the run's samples, the
+  columns of :data:`swmr.result.CONTRACT_COLUMNS` (a failed run's up to the failure), written
+  before its row;
 - ``runs/<run_id>.parquet``: one row per run, written complete or not at all (a temporary file
   beside it, flushed, then ``os.replace``). Columns: ``run_id``, ``status`` (``ok``,
   ``diverged``, ``physically_invalid``, ``stopped``, ``failed``), ``message``,
@@ -72,11 +76,13 @@ from swmr.errors import ParameterError
 
 DESIGNS = ("grid", "random", "lhs")
 STATUSES = ("ok", "diverged", "physically_invalid", "stopped", "failed")
-_SPEC_KEYS = {"base", "parameter", "design", "samples", "seed", "engine"}
+_SPEC_KEYS = {"base", "parameter", "design", "samples", "seed", "engine", "series"}
 _PARAMETER_KEYS = {"path", "values", "low", "high"}
 _PATH = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[\d+\])*(\.[A-Za-z_][A-Za-z0-9_]*(\[\d+\])*)*$")
 _PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
 _VERSIONS = None
+_SERIES = "__series__"
+"""Key of a row (from :func:`execute`) holding the run's time series: written to ``series/``, not a column."""
 
 
 # --- the spec -----------------------------------------------------------------------------------
@@ -120,6 +126,9 @@ class Spec:
         for key, value in _flatten({k: v for k, v in base.items() if k != "scenario"}):
             self.base = set_path(self.base, key, value, where=f"{where}: base.{key}")
 
+        self.series = data.get("series", False)
+        if not isinstance(self.series, bool):
+            raise ParameterError(f"{where}: series", self.series, "must be true or false (write each run's time series)")
         self.engine = data.get("engine")
         if self.engine is not None:
             from swmr.simulate import ENGINES
@@ -222,7 +231,7 @@ class Spec:
                 continue
             seen.add(rid)
             tasks.append({"run_id": rid, "document": doc, "base_path": str(self.base_path), "params": point,
-                          "engine": self.engine})
+                          "engine": self.engine, "series": self.series})
         return tasks
 
 
@@ -481,6 +490,8 @@ def execute(task: dict) -> dict:
     row.update(_versions())
     info = result.info if result is not None else {}
     row["engine"] = str(info.get("engine", engine or "compiled"))
+    if task.get("series") and result is not None and len(result):
+        row[_SERIES] = result.df.reset_index(drop=True)
     return row
 
 
@@ -488,18 +499,32 @@ def execute(task: dict) -> dict:
 
 
 def _write_row(runs: Path, row: dict) -> Path:
-    """``runs/<run_id>.parquet`` from ``row``, complete or not at all."""
+    """``runs/<run_id>.parquet`` from ``row``, complete or not at all; its time series first (if the
+    row holds one) to ``series/<run_id>.parquet`` beside ``runs/``, likewise (a series without its
+    row is a run still missing: written again when the sweep resumes)."""
+    import pyarrow as pa
+
+    row = dict(row)
+    series = row.pop(_SERIES, None)
+    if series is not None:
+        folder = runs.parent / "series"
+        folder.mkdir(exist_ok=True)
+        _write_table(folder / f"{row['run_id']}.parquet", pa.Table.from_pandas(series, preserve_index=False))
+    return _write_table(runs / f"{row['run_id']}.parquet", pa.Table.from_pylist([row]))
+
+
+def _write_table(path: Path, table) -> Path:
+    """The Parquet file ``path`` of ``table``, complete or not at all (a temporary file beside it,
+    flushed, renamed over it)."""
     import tempfile
 
-    import pyarrow as pa
     import pyarrow.parquet as pq
 
-    path = runs / f"{row['run_id']}.parquet"
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=runs)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as fh:
             os.fchmod(fh.fileno(), 0o644)
-            pq.write_table(pa.Table.from_pylist([row]), fh)
+            pq.write_table(table, fh)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
@@ -592,8 +617,8 @@ def run(spec, out: str | os.PathLike | None = None, workers: int | None = None, 
     with FolderLock(out):
         _prepare(out, spec)
         runs = out / "runs"
-        for stale in runs.glob(".*.tmp"):  # a kill's half-written row: the lock says no one writes it
-            stale.unlink(missing_ok=True)
+        for stale in [*runs.glob(".*.tmp"), *(out / "series").glob(".*.tmp")]:  # a kill's half-written file:
+            stale.unlink(missing_ok=True)                                     # the lock says no one writes it
         done = _done(runs)
         foreign = done - {t["run_id"] for t in tasks}
         if foreign:

@@ -212,6 +212,21 @@ def test_road_class_sweep_scales_the_response_by_the_class_step(tmp_path):
             assert df.loc[high, metric] / df.loc[low, metric] == pytest.approx(2.0, rel=0.02), (metric, low, high)
 
 
+def test_series_beside_the_rows(tmp_path):
+    """``series = true``: each run's time series in ``series/<run_id>.parquet``, the samples of
+    simulate() on that scenario (the same data contract table, to the bit)."""
+    from swmr.simulate import simulate
+
+    spec = _write_spec(tmp_path, 'series = true\n[[parameter]]\npath = "speed"\nvalues = [4.0, 8.0]\n')
+    df = sweep.run(spec, out=tmp_path / "ds", processes=1)
+    assert "__series__" not in df.columns
+    task = next(t for t in sweep.Spec.load(spec).tasks() if t["params"] == {"speed": 8.0})
+    series = pd.read_parquet(tmp_path / "ds" / "series" / f"{task['run_id']}.parquet")
+    ref = simulate(sweep.scenario_from_document(task["document"], task["base_path"])).df.reset_index(drop=True)
+    pd.testing.assert_frame_equal(series, ref, check_dtype=False, check_exact=True)  # str columns come back as Arrow strings
+    assert sorted(p.stem for p in (tmp_path / "ds" / "series").iterdir()) == sorted(df["run_id"])
+
+
 def test_latin_hypercube_and_random_designs(tmp_path):
     """lhs: every one of the n equal strata of each parameter holds exactly one point (the Latin
     property, counted here), within [low, high]; the same seed gives the same points, another
@@ -249,6 +264,7 @@ def test_latin_hypercube_and_random_designs(tmp_path):
     ('[[parameter]]\npath = "speed"\nvalue = [1.0]\n', "parameter[0].value", "is not a key of a parameter"),
     ('[[parameter]]\npath = "speed"\nvalues = [1.0]\n[[parameter]]\npath = "speed"\nvalues = [2.0]\n',
      "parameter[1].path", "is given twice"),
+    ('series = 1\n[[parameter]]\npath = "speed"\nvalues = [1.0]\n', "series", "must be true or false"),
     ('seeds = 1\n[[parameter]]\npath = "speed"\nvalues = [1.0]\n', "seeds", "is not a key of a sweep spec"),
     ('', "parameter", "must be one or more [[parameter]] tables"),
 ])
