@@ -691,10 +691,15 @@ def _run_pool(todo, record, lost, n: int) -> None:
         pool = ProcessPoolExecutor(max_workers=n)
         try:
             pending: dict = {}
+            broken = False
             while queue or pending:
-                while queue and len(pending) < 2 * n:
-                    task = queue.pop()
-                    pending[pool.submit(execute, task)] = task
+                while queue and len(pending) < 2 * n and not broken:
+                    try:
+                        pending[pool.submit(execute, queue[-1])] = queue[-1]
+                    except BrokenProcessPool:  # it broke since the last answer: the task stays queued
+                        broken = True
+                        break
+                    queue.pop()
                 finished, _ = wait(pending, return_when=FIRST_COMPLETED)
                 for fut in finished:
                     task = pending.pop(fut)
@@ -704,7 +709,7 @@ def _run_pool(todo, record, lost, n: int) -> None:
                         suspects.append(task)
                         continue
                     record(row)
-                if suspects:  # the pool is broken: every pending run comes back so
+                if suspects or broken:  # the pool is broken: every pending run comes back so
                     for fut in wait(pending).done:
                         task = pending.pop(fut)
                         try:
@@ -712,7 +717,7 @@ def _run_pool(todo, record, lost, n: int) -> None:
                         except BrokenProcessPool:
                             suspects.append(task)
                     break
-            clean = not suspects
+            clean = not suspects and not broken
         finally:  # a stop (Ctrl-C) or a broken pool: wait for nothing
             pool.shutdown(wait=clean, cancel_futures=True)
         for task in suspects:
