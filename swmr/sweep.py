@@ -107,9 +107,9 @@ class Spec:
         self.text = text if text is not None else _to_toml(data)
         where = path.name if path is not None else "spec"
         self.where = where
-        for key in data:
+        for key, value in data.items():
             if key not in _SPEC_KEYS:
-                raise ParameterError(f"{where}: {key}", data[key], f"is not a key of a sweep spec; known: {sorted(_SPEC_KEYS)}")
+                raise ParameterError(f"{where}: {key}", value, f"is not a key of a sweep spec; known: {sorted(_SPEC_KEYS)}")
         base = data.get("base")
         if not isinstance(base, dict) or not isinstance(base.get("scenario"), str):
             raise ParameterError(f"{where}: base.scenario", None if not isinstance(base, dict) else base.get("scenario"),
@@ -191,7 +191,7 @@ class Spec:
                 raise ParameterError(f"{where}: seed", self.seed, "must be an integer >= 0")
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> "Spec":
+    def load(cls, path: str | os.PathLike) -> Spec:
         """The spec of the TOML file ``path`` (checked as a scenario file is: size, UTF-8, TOML)."""
         from swmr.scenario_file import read_toml
 
@@ -623,7 +623,7 @@ def run(spec, out: str | os.PathLike | None = None, workers: int | None = None, 
         foreign = done - {t["run_id"] for t in tasks}
         if foreign:
             raise ParameterError("--out", str(out), f"holds {len(foreign)} runs that are not of this spec (e.g. "
-                                 f"{sorted(foreign)[0]}): did the base scenario {spec.base_path} change? Choose another --out")
+                                 f"{min(foreign)}): did the base scenario {spec.base_path} change? Choose another --out")
         todo = [t for t in tasks if t["run_id"] not in done]
         _run_tasks(todo, runs, total=len(tasks), done=len(done & {t["run_id"] for t in tasks}),
                    workers=workers, scheduler=scheduler, processes=processes, progress=progress)

@@ -89,7 +89,8 @@ def test_sigkilled_sweep_resumes_to_the_uninterrupted_rows(reference, tmp_path):
     """Resumption: the CLI sweep (2 worker processes, each run held 0.1 s by the test hook) is
     SIGKILLed with its workers at a random number of rows, a half-written row file is left behind,
     and the sweep started again ends with exactly the 40 rows of the uninterrupted sweep; the rows
-    written before the kill are not rewritten, and the temporary file is gone."""
+    written before the kill are not rewritten, and the temporary file is gone. Its progress bar
+    counts done, failed and remaining runs."""
     out = tmp_path / "ds"
     runs = out / "runs"
     seed = int.from_bytes(os.urandom(4), "little")
@@ -109,9 +110,10 @@ def test_sigkilled_sweep_resumes_to_the_uninterrupted_rows(reference, tmp_path):
     before = {p.name: p.stat().st_ino for p in runs.glob("*.parquet")}
     assert kill_at <= len(before) < 40, f"seed {seed}"
     (runs / ".0123456789abcdef.parquet.x1y2.tmp").write_bytes(b"PAR1 half a row")  # a kill mid-write
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    done = subprocess.run(cmd[:-1], check=False, capture_output=True, text=True, timeout=300)  # with its bar
     assert done.returncode == 0, done.stderr
     assert "40 runs (40 ok)" in done.stdout
+    assert "40/40" in done.stderr and "done 40, failed 0, remaining 0" in done.stderr  # the progress bar
     files = sorted(p.name for p in runs.iterdir())
     assert len(files) == 40 and all(not f.startswith(".") for f in files), files
     assert {p.name: p.stat().st_ino for p in runs.glob("*.parquet") if p.name in before} == before
@@ -132,7 +134,7 @@ def test_workers_start_a_local_cluster(tmp_path):
     pytest.importorskip("distributed")
     spec = _write_spec(tmp_path, '[[parameter]]\npath = "robot.suspension.stiffness"\nvalues = [4e5, 5e5, 6e5]\n')
     done = subprocess.run([sys.executable, "-m", "swmr", "sweep", str(spec), "--out", str(tmp_path / "a"),
-                           "--workers", "2", "--no-progress"], capture_output=True, text=True, timeout=300)
+                           "--workers", "2", "--no-progress"], check=False, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     _same_rows(sweep.load_dataset(tmp_path / "a"), sweep.run(spec, out=tmp_path / "b", processes=2))
 
@@ -295,7 +297,7 @@ def test_bad_base_and_another_spec_in_the_dataset(tmp_path):
     with pytest.raises(ParameterError, match="another sweep spec"):
         sweep.run(b, out=tmp_path / "ds", processes=1)
     done = subprocess.run([sys.executable, "-m", "swmr", "sweep", str(b), "--out", str(tmp_path / "ds")],
-                          capture_output=True, text=True, timeout=120)
+                          check=False, capture_output=True, text=True, timeout=120)
     assert done.returncode == 1 and done.stderr.count("\n") == 1 and "another sweep spec" in done.stderr
 
 
@@ -306,6 +308,19 @@ def test_sweep_report_calls_the_report(tmp_path):
                                  '[[parameter]]\npath = "speed"\nvalues = [4.0, 6.0]\n')
     sweep.run(spec, out=tmp_path / "ds", processes=1)
     done = subprocess.run([sys.executable, "-m", "swmr", "sweep", "report", str(tmp_path / "ds"),
-                           "--out", str(tmp_path / "rep")], capture_output=True, text=True, timeout=300)
+                           "--out", str(tmp_path / "rep")], check=False, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert Path(done.stdout.strip()).is_file() and Path(done.stdout.strip()).name == "report.md"
+
+
+def test_sweep_report_without_the_report_module(tmp_path, monkeypatch):
+    """Without swmr.sweep_report, ``swmr sweep report`` ends in one clear error line."""
+    from click.testing import CliRunner
+
+    from swmr.cli import main
+
+    (tmp_path / "ds" / "runs").mkdir(parents=True)
+    monkeypatch.setitem(sys.modules, "swmr.sweep_report", None)  # import fails
+    res = CliRunner().invoke(main, ["sweep", "report", str(tmp_path / "ds")])
+    assert res.exit_code == 1
+    assert "needs swmr.sweep_report.write_report, which is missing" in res.output
