@@ -25,11 +25,14 @@ Setting ``terrain.kind`` (``maneuver.kind``) starts that table afresh. A path th
 schema does not have is refused by name before anything runs.
 
 Every run is keyed by ``run_id``: the first 16 hex digits of the SHA-256 of its resolved scenario
-document as canonical JSON (sorted keys, no spaces). The dataset ``DATASET/``:
+document as canonical JSON (sorted keys, no spaces). The key covers the document only: not the
+contents of the files it names (a heightmap, a URDF) nor the engine, which are the spec's and
+fixed for its dataset (a dataset holding runs of another spec or base scenario is refused). The
+dataset ``DATASET/``:
 
 - ``spec.toml``: the spec as given;
-- ``series/<run_id>.parquet`` (with ``series = true`` in the spec): the run's samples, the
-  columns of :data:`swmr.result.CONTRACT_COLUMNS` (a failed run's up to the failure), written
+- ``series/<run_id>.parquet`` (with ``series = true`` in the spec): the run's samples, its
+  data-contract table (:attr:`swmr.result.Result.df`; a failed run's up to the failure), written
   before its row;
 - ``runs/<run_id>.parquet``: one row per run, written complete or not at all (a temporary file
   beside it, flushed, then ``os.replace``). Columns: ``run_id``, ``status`` (``ok``,
