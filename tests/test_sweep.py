@@ -176,6 +176,38 @@ def test_failed_runs_are_rows_and_the_others_complete(tmp_path, monkeypatch):
     assert len(again) == 6
 
 
+def test_diverged_and_stopped_runs_are_told_apart(tmp_path, monkeypatch):
+    """The step check refuses the steps that would diverge (above), so a divergence and a stop
+    (simulate's SimulationDiverged, its partial's status "stopped" e.g. off a heightmap's edge) are
+    raised here by a stand-in simulate: the rows say diverged and stopped, with the error's message
+    and, for the stop, the metrics of the samples it kept (those of run_metrics on them)."""
+    import swmr.simulate
+    from swmr.errors import SimulationDiverged
+    from swmr.metrics import run_metrics
+
+    spec = _write_spec(tmp_path, '[[parameter]]\npath = "speed"\nvalues = [4.0, 5.0, 6.0]\n')
+    real = swmr.simulate.simulate
+    kept = real(sweep.scenario_from_document(sweep.Spec.load(spec).tasks()[0]["document"], PAPER))
+    kept.info["status"] = "stopped"
+
+    def stand_in(scenario, engine=None):
+        speed = scenario.maneuver.speed.speeds[0]
+        if speed == 4.0:
+            raise SimulationDiverged("simulation diverged at t = 0.05 s: v[3]", time=0.05, channel="v[3]",
+                                     last_good_q=None, last_good_v=None)
+        if speed == 5.0:
+            raise SimulationDiverged("simulation stopped at t = 0.1 s: off the map", time=0.1, channel="x",
+                                     last_good_q=None, last_good_v=None, partial=kept)
+        return real(scenario, engine=engine)
+
+    monkeypatch.setattr(swmr.simulate, "simulate", stand_in)
+    df = sweep.run(spec, out=tmp_path / "ds", processes=1).set_index("param.speed")
+    assert df.loc[4.0, "status"] == "diverged" and df.loc[4.0, "message"] == "simulation diverged at t = 0.05 s: v[3]"
+    assert df.loc[5.0, "status"] == "stopped" and "off the map" in df.loc[5.0, "message"]
+    assert df.loc[5.0, "metric.dlc_peak"] == run_metrics(kept)["dlc_peak"]
+    assert df.loc[6.0, "status"] == "ok"
+
+
 def test_a_worker_killed_by_a_signal_is_its_runs_row(tmp_path, monkeypatch):
     """A run whose worker process dies (SIGKILL from inside the run: the worker is forked with this
     process's patched module) breaks the pool; that run becomes a failed row ("worker lost") and
