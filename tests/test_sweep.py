@@ -85,6 +85,23 @@ def test_a_resolved_document_is_the_scenario_with_those_values():
     assert sc.robot.suspension.damping == 15e3 and sc.name == "paper"  # the rest is the paper's
 
 
+def test_arm_posture_and_terrain_paths():
+    """``arms[0].positions_deg[1][2]`` (the right arm's final elbow angle, deg) and
+    ``terrain.left.rise`` [m] land where the loader reads them; the base document is unchanged."""
+    import math
+
+    _, paper = read_toml(PAPER)
+    doc = sweep.set_path(paper, "arms[0].positions_deg[1][2]", 55.0)
+    doc = sweep.set_path(doc, "terrain.left.rise", 0.3)
+    sc = sweep.scenario_from_document(doc, PAPER)
+    assert sc.maneuver.arms["armR"].positions[1][2] == pytest.approx(math.radians(55.0), rel=1e-15)
+    assert sc.maneuver.arms["armL"].positions[1][2] == pytest.approx(math.radians(40.0), rel=1e-15)
+    assert sc.terrain.left.rise == 0.3 and sc.terrain.right.rise == 0.24
+    assert paper["arms"][0]["positions_deg"][1][2] == 40.0 and paper["terrain"]["left"]["rise"] == 0.16
+    with pytest.raises(ParameterError, match=r"indexes arms\[0\].positions_deg\[1\] at \[3\], which has 3 elements"):
+        sweep.set_path(paper, "arms[0].positions_deg[1][3]", 1.0)
+
+
 def test_sigkilled_sweep_resumes_to_the_uninterrupted_rows(reference, tmp_path):
     """Resumption: the CLI sweep (2 worker processes, each run held 0.1 s by the test hook) is
     SIGKILLed with its workers at a random number of rows, a half-written row file is left behind,
