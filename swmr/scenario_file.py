@@ -535,6 +535,18 @@ def load_scenario(path: str | Path) -> Scenario:
     """
     path = Path(path)
     text, data = read_toml(path)
+    return scenario_from_document(data, path, text)
+
+
+def scenario_from_document(data: dict, path: str | Path, text: str = "") -> Scenario:
+    """The :class:`Scenario` of a parsed scenario document ``data``, checked as :func:`load_scenario`
+    checks a file (the same messages): as if it had been read from ``path`` (files it names are
+    relative to ``path``'s folder; ``text``, the file's text if any, gives the messages their lines).
+
+    Raises:
+        ParameterError: Naming the key of an unknown key or a bad value.
+    """
+    path = Path(path)
     doc = _Doc(path, text)
     _check_keys(doc, data, _TOP, "")
     kind = _maneuver_kind(doc, data.get("maneuver", {"kind": "straight"}))

@@ -70,7 +70,6 @@ import math
 import os
 import re
 import sys
-import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -411,23 +410,13 @@ def run_id(document: dict) -> str:
     return hashlib.sha256(canonical_json(document).encode()).hexdigest()[:16]
 
 
-_LOAD_LOCK = threading.Lock()
-
-
 def scenario_from_document(document: dict, base_path: str | os.PathLike):
-    """The :class:`swmr.maneuver.Scenario` of a scenario document, read by
-    :func:`swmr.scenario_file.load_scenario` itself (its checks and its messages; relative files
+    """The :class:`swmr.maneuver.Scenario` of a scenario document, read as
+    :func:`swmr.scenario_file.load_scenario` reads a file (its checks and its messages; relative files
     relative to ``base_path``'s folder), as if the document were the file ``base_path``."""
-    from swmr import scenario_file as sf
+    from swmr.scenario_file import scenario_from_document as from_document
 
-    base_path = Path(base_path)
-    with _LOAD_LOCK:  # load_scenario reads through sf.read_toml: give it the document instead
-        original = sf.read_toml
-        sf.read_toml = lambda path, what="a scenario file": ("", copy.deepcopy(document))
-        try:
-            return sf.load_scenario(base_path)
-        finally:
-            sf.read_toml = original
+    return from_document(copy.deepcopy(document), Path(base_path))
 
 
 def _versions() -> dict[str, str]:
