@@ -256,7 +256,8 @@ def _flatten(table: dict, prefix: str = "") -> list[tuple[str, Any]]:
 def _to_toml(data: dict) -> str:
     """A spec given as a dict, written down for ``spec.toml`` (as canonical JSON in a TOML comment
     and string: the stdlib has no TOML writer; :func:`Spec.load` reads files, this is a record)."""
-    return "# spec given as a Python dict (canonical JSON)\nspec_json = " + json.dumps(_canonical(data)) + "\n"
+    # the JSON as a TOML string (a JSON object is not a TOML value): spec.toml stays valid TOML
+    return "# spec given as a Python dict (canonical JSON)\nspec_json = " + json.dumps(json.dumps(_canonical(data))) + "\n"
 
 
 # --- parameter paths ------------------------------------------------------------------------------

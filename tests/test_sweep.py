@@ -373,3 +373,14 @@ def test_sweep_report_without_the_report_module(tmp_path, monkeypatch):
     res = CliRunner().invoke(main, ["sweep", "report", str(tmp_path / "ds")])
     assert res.exit_code == 1
     assert "needs swmr.sweep_report.write_report, which is missing" in res.output
+
+
+def test_a_spec_given_as_a_dict_resumes_on_its_dataset(tmp_path):
+    """spec.toml of a dict spec is valid TOML (the spec's JSON as a string): the sweep started again
+    on the dataset finds it its own and runs nothing more."""
+    spec = {"design": "grid", "base": {"scenario": str(ROOT / "scenarios" / "paper.toml"), "duration_s": 0.05},
+            "parameter": [{"path": "speed", "values": [4.0, 6.0]}]}
+    first = sweep.run(spec, out=tmp_path / "d", processes=1)
+    again = sweep.run(spec, out=tmp_path / "d", processes=1)
+    assert list(again.run_id) == list(first.run_id) and len(again) == 2
+    assert (again.status == "ok").all()
