@@ -45,8 +45,8 @@ independent standard normal (a Gaussian process, variance ``Gd(n_k) dn`` per har
 (the band, :data:`ISO_BAND` by default), none elsewhere; the left track's is
 ``rho Z_R + sqrt(1 - rho^2) Z'`` with Z' independent of Z_R and distributed alike, so both have
 the PSD Gd and their coherence is exactly rho^2. The profiles are generated over
-``L_gen = max(length, 1 / n_min)`` (so that the longest wavelength of the band is present even on
-a short road) and the first ``length`` metres kept; ``numpy.random.default_rng(seed)`` draws
+``L_gen = max(length, floor(1 / (n_min dx)) dx)`` (so that the band's longest wavelength, just
+under ``1 / n_min``, is present even on a short road) and the first ``length`` metres kept; ``numpy.random.default_rng(seed)`` draws
 them (same seed, same road).
 
 Between and outside the tracks. The road is stored as a :class:`swmr.terrain.Heightmap` (grid
@@ -185,7 +185,8 @@ class ISO8608Road(Heightmap):
             smoothstep factor; 0: none), e.g. so that a robot starts on level ground.
         width: Lateral extent of the grid [m], centred on y = 0 (default ``track + 4``), > track.
         surface: "tracks" (two profiles, blended between) or "2d" (a 2-D surface of the spectrum).
-        dy: Largest lateral grid spacing [m] of ``surface="2d"`` (cost ~ (width / dy)^3 per
+        dy: Largest lateral grid spacing [m] of ``surface="2d"`` (default 0.1; refused with the other
+            surface, where it would change nothing; cost ~ (width / dy)^3 per
             frequency: 0.13 s for 200 m of the default road, 75 lines).
         mu: Tire-road friction coefficient [-].
 
@@ -203,7 +204,7 @@ class ISO8608Road(Heightmap):
                  track: float = DEFAULT_TRACK, correlation: str = "isotropic", gd_n0: float | None = None,
                  waviness: float = 2.0, n_min: float = ISO_BAND[0], n_max: float = ISO_BAND[1],
                  start: float = -10.0, lead_in: float = 0.0, width: float | None = None, surface: str = "tracks",
-                 dy: float = 0.1, mu: float = DEFAULT_MU):
+                 dy: float | None = None, mu: float = DEFAULT_MU):
         if gd_n0 is None:
             if not isinstance(road_class, str) or road_class.upper() not in ROAD_CLASSES:
                 raise ParameterError("road_class", road_class, f"must be one of {sorted(ROAD_CLASSES)} (ISO 8608), "
@@ -241,7 +242,9 @@ class ISO8608Road(Heightmap):
         if surface == "2d" and correlation == "independent":
             raise ParameterError("correlation", correlation, "must be 'isotropic' or 'correlated' with surface = '2d' "
                                  "(independent lines a few centimetres apart are no road)")
-        dy = validate.positive("dy", dy, "[m]")
+        if dy is not None and surface != "2d":  # it would change nothing: a sweep over it would be a fake axis
+            raise ParameterError("dy", dy, "applies to surface = '2d' only (the lateral lines of the 2-D surface)")
+        dy = validate.positive("dy", 0.1 if dy is None else dy, "[m]")
         if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ParameterError("seed", seed, "must be an integer >= 0")
         if length / dx > limits.MAX_HEIGHTMAP_CELLS:
@@ -253,7 +256,8 @@ class ISO8608Road(Heightmap):
         nx = math.floor(length / dx + 1e-9) + 1
         if nx < 2:
             raise ParameterError("length", length, f"must be at least dx = {dx} [m]")
-        n_gen = max(nx - 1, math.ceil(1.0 / (n_min * dx)))
+        # L_gen = n_gen dx at most 1 / n_min, so that the first harmonic 1 / L_gen is in the band
+        n_gen = max(nx - 1, math.floor(1.0 / (n_min * dx)))
         if surface == "tracks":
             ny = BLEND_CELLS + 3
         else:  # lateral lines dy apart or closer, two of them the tracks, out to width / 2 or a little beyond
@@ -354,7 +358,7 @@ class ISO8608Road(Heightmap):
             "track": self.track, "correlation": self.correlation,
             "gd_n0": None if self.road_class else self.gd_n0, "waviness": self.waviness,
             "n_min": self.n_min, "n_max": self.n_max, "start": self.start, "lead_in": self.lead_in,
-            "width": self.width, "surface": self.surface, "dy": self.dy if self.surface == "2d" else 0.1,
+            "width": self.width, "surface": self.surface, "dy": self.dy,
             "mu": float(self.mu),
         }
 

@@ -13,8 +13,11 @@ Keys, with units:
 
 Tip-over stability (the ``stab_margin`` column, :mod:`swmr.stability`):
 
-- ``min_stability_margin`` [-]: the smallest support-moment margin over the samples where it is
-  defined (three or more wheels on the ground); NaN if it is defined at no sample.
+- ``min_stability_margin`` [-]: the smallest support-moment margin over the samples. Where one
+  or two wheels carry load the margin is undefined (the support is a point or a line), and such
+  a sample counts as 0: the robot is on the verge of tipping, or past it, never safely inside
+  (so a run on two wheels for a while cannot show a healthy margin); samples with no wheel on
+  the ground (airborne) are left out. NaN if no sample counts.
 - ``min_stability_margin_t_s`` [s]: the time of that minimum (the first of equal minima).
 - ``stability_undefined_time_s`` [s]: the time the margin is undefined: the number of samples
   with fewer than three wheels in contact times the sample interval.
@@ -176,13 +179,18 @@ class MetricsAccumulator:
         # stability
         if "stab_margin" in col:
             self._margin_seen = True
-            m = table[:, col["stab_margin"]]
+            raw = table[:, col["stab_margin"]]
+            m = raw
+            tire_cols = [col.get(f"tire_force_{w}") for w in WHEEL_NAMES]
+            if None not in tire_cols:  # on one or two wheels: no positive margin (see the module)
+                n_down = (table[:, tire_cols] > 0.0).sum(axis=1)
+                m = np.where(np.isnan(raw) & ((n_down == 1) | (n_down == 2)), 0.0, raw)
             good = ~np.isnan(m)
             if good.any():
                 k = int(np.flatnonzero(good)[np.argmin(m[good])])
                 if m[k] < self._margin[0]:
                     self._margin = (float(m[k]), float(t[k]))
-            self._undefined += int((~good).sum())
+            self._undefined += int(np.isnan(raw).sum())
         tire_cols = [f"tire_force_{w}" for w in WHEEL_NAMES]
         if all(c in col for c in tire_cols):  # a table without them (not the data contract): NaN metrics
             self._tires_seen = True

@@ -348,3 +348,11 @@ def test_the_compiled_engine_runs_the_road_equal_to_the_python_engine(surface):
         assert np.max(np.abs(a - b)) <= 1e-12 * scale, name
     # the road does move the wheels: their ground heights vary by centimetres over 1.5 m of travel
     assert np.ptp(want.df["terrain_FR"].to_numpy()) > 0.005
+
+
+def test_dy_is_refused_where_it_would_change_nothing():
+    """dy spaces the 2-D surface's lateral lines: with the default two-track surface it would change
+    no height, so a sweep over it would be a fake axis (three run ids, one road): refused by name."""
+    with pytest.raises(ParameterError, match=r"^dy = 0.2 applies to surface = '2d' only"):
+        ISO8608Road("C", length=20.0, seed=1, dy=0.2)
+    assert ISO8608Road("C", length=20.0, seed=1, surface="2d", dy=0.2).dy <= 0.2

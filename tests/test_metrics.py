@@ -77,7 +77,9 @@ def test_synthetic_result_gives_the_hand_computed_metrics():
     1e-12 relative (rounding only; the weighting is exact on whole periods, swmr.iso2631)."""
     m = run_metrics(_synthetic(), point=(RX, 0.0, H))
     dt = 0.01
-    assert m["min_stability_margin"] == pytest.approx(0.2, rel=1e-12) and m["min_stability_margin_t_s"] == 2.0
+    # samples 110-119 stand on two wheels (FL and BL unloaded): they count as margin 0, the first at 1.10 s;
+    # elsewhere the smallest margin is 0.2 at 2.0 s
+    assert m["min_stability_margin"] == 0.0 and m["min_stability_margin_t_s"] == pytest.approx(1.10, abs=1e-12)
     assert m["stability_undefined_time_s"] == pytest.approx(10 * dt, rel=1e-12)  # samples 110-119: two wheels
     assert m["min_wheels_in_contact"] == 2.0 and m["lowest_tire_load_N"] == 0.0
     assert m["liftoff_time_s_FL"] == pytest.approx(20 * dt) and m["liftoff_time_s_BL"] == pytest.approx(20 * dt)
