@@ -152,8 +152,17 @@ class Result:
             **self.info,
             "channels": table_stats(self.df),
             **stability_stats(self.df),
-            "metrics": run_metrics(self) if len(self.t) else {},
+            "metrics": self._metrics(),
         }
+
+    def _metrics(self) -> dict:
+        """:func:`swmr.metrics.run_metrics`, or ``{"error": why}`` (as the streamed writer writes it)."""
+        if not len(self.t):
+            return {}
+        try:
+            return run_metrics(self)
+        except Exception as err:  # noqa: BLE001 - a summary must not fail on a metric
+            return {"error": f"{type(err).__name__}: {err}"}
 
     def save(self, directory: str | Path, format: str = "csv", *, command=None, terrain=None) -> Path:
         """Write the result folder ``directory``, complete or not at all; returns it.
