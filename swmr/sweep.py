@@ -56,8 +56,10 @@ process), 14.1 s and 16.7 s. ``workers=N`` starts a
 existing Dask cluster (its workers need swmr and the scenario's files at the same paths). The
 rows do not depend on which ran them (only ``wall_time_s`` does).
 
-Test hook: ``SWMR_TEST_SWEEP_DELAY`` (seconds, float) makes each run sleep that long in its
-worker, so that a test can kill a sweep in the middle. It has no other use.
+Test hooks, read in the worker, with no other use: ``SWMR_TEST_SWEEP_DELAY`` (seconds, float)
+makes each run sleep that long, so that a test can kill a sweep in the middle;
+``SWMR_TEST_SWEEP_KILL`` (a run_id) makes the worker of that run SIGKILL itself, as the OOM
+killer would.
 """
 
 from __future__ import annotations
@@ -456,6 +458,10 @@ def execute(task: dict) -> dict:
     delay = os.environ.get("SWMR_TEST_SWEEP_DELAY")
     if delay:
         time.sleep(float(delay))
+    if os.environ.get("SWMR_TEST_SWEEP_KILL") == task["run_id"]:
+        import signal
+
+        os.kill(os.getpid(), signal.SIGKILL)
     row: dict[str, Any] = {"run_id": task["run_id"], "status": "ok", "message": ""}
     row.update({f"param.{k}": v for k, v in task["params"].items()})
     engine = task.get("engine")
@@ -670,18 +676,60 @@ def _run_tasks(todo, runs: Path, *, total: int, done: int, workers, scheduler, p
         bar.close()
 
 
+def _pool(n: int):
+    """A pool of ``n`` worker processes started by a fork server (not forked from this process: a
+    forked worker would hold the dataset lock's descriptor and this process's ends of the pool's
+    pipes, and outlive a SIGKILL of this process alone, waiting forever with the lock held). Each
+    worker also watches this process and exits when it is gone (:func:`_worker_start`: the fork
+    server alone is not enough, as a worker holds the write end of its own call queue), and gets
+    this process's environment of now (the fork server keeps the one of its own start)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(_PRELOAD)  # imported once, by the fork server when it starts
+    return ProcessPoolExecutor(max_workers=n, mp_context=context,
+                               initializer=_worker_start, initargs=(dict(os.environ),))
+
+
+_PRELOAD = ["swmr.sweep", "swmr.simulate", "swmr.scenario_file", "swmr.metrics", "pyarrow.parquet"]
+"""Modules the fork server imports once, so that each worker forked from it starts warm."""
+
+
+def _worker_start(environ: dict[str, str]) -> None:
+    """In a worker: the environment ``environ``, and a daemon thread that ends the process
+    (``os._exit``) once the process that started the pool has died (its sentinel,
+    :func:`multiprocessing.parent_process`, readable)."""
+    import multiprocessing
+    import threading
+    from multiprocessing.connection import wait as wait_for
+
+    os.environ.clear()
+    os.environ.update(environ)
+
+    parent = multiprocessing.parent_process()
+    if parent is None or parent.sentinel is None:
+        return
+
+    def watch() -> None:
+        wait_for([parent.sentinel])
+        os._exit(1)
+
+    threading.Thread(target=watch, name="swmr-sweep-parent-watch", daemon=True).start()
+
+
 def _run_pool(todo, record, lost, n: int) -> None:
     """The tasks on a pool of ``n`` worker processes, at most ``2 n`` submitted at a time (so that a
     stop cancels little, and a worker that dies leaves few suspects). A worker killed by a signal
     breaks the pool: each run it held is run again alone, in a pool of its own; the one that breaks
     that pool too is a ``failed`` row ("worker lost"); the sweep goes on in a new pool."""
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures import FIRST_COMPLETED, wait
     from concurrent.futures.process import BrokenProcessPool
 
     queue = list(reversed(todo))
     while queue:
         suspects, clean = [], False
-        pool = ProcessPoolExecutor(max_workers=n)
+        pool = _pool(n)
         try:
             pending: dict = {}
             broken = False
@@ -714,7 +762,7 @@ def _run_pool(todo, record, lost, n: int) -> None:
         finally:  # a stop (Ctrl-C) or a broken pool: wait for nothing
             pool.shutdown(wait=clean, cancel_futures=True)
         for task in suspects:
-            with ProcessPoolExecutor(max_workers=1) as alone:
+            with _pool(1) as alone:
                 try:
                     row = alone.submit(execute, task).result()
                 except BrokenProcessPool as err:

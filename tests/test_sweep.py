@@ -226,20 +226,13 @@ def test_diverged_and_stopped_runs_are_told_apart(tmp_path, monkeypatch):
 
 
 def test_a_worker_killed_by_a_signal_is_its_runs_row(tmp_path, monkeypatch):
-    """A run whose worker process dies (SIGKILL from inside the run: the worker is forked with this
-    process's patched module) breaks the pool; that run becomes a failed row ("worker lost") and
-    every other run completes in a new pool, with the rows of a clean sweep."""
+    """A run whose worker process dies (SIGKILL from inside the run, by the test hook
+    SWMR_TEST_SWEEP_KILL read in the worker) breaks the pool; that run becomes a failed row
+    ("worker lost") and every other run completes in a new pool, with the rows of a clean sweep."""
     spec = _write_spec(tmp_path, '[[parameter]]\npath = "speed"\nvalues = [3.0, 4.0, 5.0, 6.0, 7.0, 8.0]\n')
     clean = sweep.run(spec, out=tmp_path / "clean", processes=1).set_index("run_id")
     victim = clean.index[2]
-    real = sweep.scenario_from_document
-
-    def deadly(document, base_path):
-        if sweep.run_id(document) == victim:
-            os.kill(os.getpid(), signal.SIGKILL)
-        return real(document, base_path)
-
-    monkeypatch.setattr(sweep, "scenario_from_document", deadly)
+    monkeypatch.setenv("SWMR_TEST_SWEEP_KILL", victim)
     df = sweep.run(spec, out=tmp_path / "ds", processes=2).set_index("run_id")
     assert sorted(df.index) == sorted(clean.index)
     assert df.loc[victim, "status"] == "failed" and df.loc[victim, "message"].startswith("worker lost: BrokenProcessPool")
@@ -384,3 +377,38 @@ def test_a_spec_given_as_a_dict_resumes_on_its_dataset(tmp_path):
     again = sweep.run(spec, out=tmp_path / "d", processes=1)
     assert list(again.run_id) == list(first.run_id) and len(again) == 2
     assert (again.status == "ok").all()
+
+
+def test_a_sweep_whose_parent_alone_is_killed_resumes(tmp_path):
+    """Only the sweep's own process SIGKILLed (not its process group, as a job manager or the OOM
+    killer may do): its worker processes exit by themselves (none is left a few seconds later, so
+    none holds the dataset's lock) and the sweep started again completes to all 6 rows."""
+    psutil = pytest.importorskip("psutil")
+    spec = _write_spec(tmp_path, '[[parameter]]\npath = "speed"\nvalues = [3.0, 4.0, 5.0, 6.0, 7.0, 8.0]\n')
+    out = tmp_path / "ds"
+    cmd = [sys.executable, "-m", "swmr", "sweep", str(spec), "--out", str(out), "--processes", "2", "--no-progress"]
+    env = dict(os.environ, SWMR_TEST_SWEEP_DELAY="3")
+    proc = subprocess.Popen(cmd, env=env, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        parent = psutil.Process(proc.pid)
+        deadline = time.monotonic() + 60
+        while len(parent.children(recursive=True)) < 2:  # the workers are running (each run sleeps 3 s)
+            assert proc.poll() is None and time.monotonic() < deadline, "the sweep started no workers"
+            time.sleep(0.05)
+        time.sleep(1.0)
+        children = parent.children(recursive=True)
+        os.kill(proc.pid, signal.SIGKILL)  # the parent alone
+        proc.wait(timeout=30)
+        gone, alive = psutil.wait_procs(children, timeout=10)
+        assert not alive, f"worker processes left behind: {alive}"
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)  # whatever is left of its session (after a failure)
+        except ProcessLookupError:
+            pass
+    assert len(list((out / "runs").glob("*.parquet"))) < 6
+    done = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "6 runs (6 ok)" in done.stdout
