@@ -328,12 +328,35 @@ def check_path(doc: dict, path: str, *, where: str = "path") -> list:
                                      f"in the base scenario")
             node = node[part]
             continue
+        if parts[:k] == ["robot"] and node == "paper":  # the paper's robot: set_path makes it a table
+            node = None
+        if k and (node is not None and not isinstance(node, dict) or node is None and _is_leaf(doc, parts[:k])):
+            what = f"the value {node!r}" if node is not None else "a value"
+            raise ParameterError(where, path, f"continues below {_join(parts[:k])}, which is {what} in the scenario, "
+                                 f"not a table: {part!r} is no key of it")
         keys = _schema_keys(doc, parts[:k])
         if keys is not None and part not in keys:
             raise ParameterError(where, path, f"names no key of the scenario: {part!r} is not one of "
                                  f"{_join(parts[:k]) or 'the top level'}'s keys {sorted(keys)}")
         node = node.get(part) if isinstance(node, dict) else None
     return parts
+
+
+def _is_leaf(doc: dict, parts: list) -> bool:
+    """Whether the key at ``parts`` (of a table whose keys are known) holds a value, not a table
+    (the scenario's tables: robot, its sections, urdf_wheels and arms, terrain and its tracks,
+    speed, keeper, maneuver, arms)."""
+    if any(isinstance(p, int) for p in parts) or _schema_keys(doc, parts[:-1]) is None:
+        return False
+    from swmr.params_io import _SECTIONS
+
+    if len(parts) == 1:
+        return parts[0] not in ("robot", "terrain", "speed", "keeper", "maneuver", "arms")
+    if parts[0] == "robot" and len(parts) == 2:
+        return parts[1] not in _SECTIONS and parts[1] not in ("urdf_wheels", "arms")
+    if parts[0] == "terrain" and len(parts) == 2:
+        return parts[1] not in ("left", "right")
+    return True
 
 
 def _join(parts: list) -> str:
@@ -630,12 +653,24 @@ def run(spec, out: str | os.PathLike | None = None, workers: int | None = None, 
 
 
 def _check_scenarios(spec: Spec, tasks: list[dict]) -> None:
-    """Refuse, before running anything, a base scenario its loader refuses (a bad override). A
-    parameter value the loader refuses is that run's failed row, not the sweep's end."""
+    """Refuse, before running anything, a base scenario its loader refuses (a bad override), and a
+    spec none of whose runs the loader reads (the tasks' resolved documents are read in order until
+    one is read: one read for a good spec). A parameter value the loader refuses for some runs only
+    is their failed rows, not the sweep's end."""
     try:
         scenario_from_document(spec.base, spec.base_path)
     except ParameterError as err:
         raise ParameterError(f"{spec.where}: base", str(spec.base_path), f"gives a scenario that cannot be read: {err}") from None
+    first = None
+    for task in tasks:
+        try:
+            scenario_from_document(task["document"], task["base_path"])
+            return
+        except Exception as err:  # noqa: BLE001 (another failure is the run's row: execute says it)
+            first = first or err
+    if isinstance(first, ParameterError):
+        raise ParameterError(f"{spec.where}: parameter", [n for n, _ in spec.parameters],
+                             f"gives no run whose scenario can be read (all {len(tasks)} refused); the first: {first}") from None
 
 
 def _run_tasks(todo, runs: Path, *, total: int, done: int, workers, scheduler, processes, progress) -> None:
