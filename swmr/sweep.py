@@ -64,6 +64,7 @@ killer would.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import hashlib
 import itertools
@@ -636,7 +637,7 @@ def run(spec, out: str | os.PathLike | None = None, workers: int | None = None, 
     out = Path(out) if out is not None else default_out(spec)
     tasks = spec.tasks()
     _check_scenarios(spec, tasks)
-    with FolderLock(out):
+    with _dask_client(workers, scheduler) as client, FolderLock(out):
         _prepare(out, spec)
         runs = out / "runs"
         for stale in [*runs.glob(".*.tmp"), *(out / "series").glob(".*.tmp")]:  # a kill's half-written file:
@@ -648,7 +649,7 @@ def run(spec, out: str | os.PathLike | None = None, workers: int | None = None, 
                                  f"{min(foreign)}): did the base scenario {spec.base_path} change? Choose another --out")
         todo = [t for t in tasks if t["run_id"] not in done]
         _run_tasks(todo, runs, total=len(tasks), done=len(done & {t["run_id"] for t in tasks}),
-                   workers=workers, scheduler=scheduler, processes=processes, progress=progress)
+                   client=client, processes=processes, progress=progress)
     return load_dataset(out)
 
 
@@ -673,7 +674,7 @@ def _check_scenarios(spec: Spec, tasks: list[dict]) -> None:
                              f"gives no run whose scenario can be read (all {len(tasks)} refused); the first: {first}") from None
 
 
-def _run_tasks(todo, runs: Path, *, total: int, done: int, workers, scheduler, processes, progress) -> None:
+def _run_tasks(todo, runs: Path, *, total: int, done: int, client, processes, progress) -> None:
     from tqdm import tqdm
 
     failed = 0
@@ -698,8 +699,8 @@ def _run_tasks(todo, runs: Path, *, total: int, done: int, workers, scheduler, p
     try:
         if not todo:
             return
-        if workers is not None or scheduler is not None:
-            _run_dask(todo, record, lost, workers=workers, scheduler=scheduler)
+        if client is not None:
+            _run_dask(todo, record, lost, client)
             return
         n = processes if processes is not None else max(1, min(os.cpu_count() or 1, len(todo)))
         if n == 1:
@@ -805,31 +806,51 @@ def _run_pool(todo, record, lost, n: int) -> None:
             record(row)
 
 
-def _run_dask(todo, record, lost, *, workers, scheduler) -> None:
+_CONNECT_TIMEOUT_S = 10.0
+"""How long to try to reach a ``scheduler`` [s] (Dask's default is 30 s)."""
+
+
+@contextlib.contextmanager
+def _dask_client(workers: int | None, scheduler: str | None):
+    """The Dask client of ``scheduler`` (or of a LocalCluster of ``workers`` processes), None for the
+    local default; opened before the dataset is touched, so that a bad or unreachable address is a
+    :class:`ParameterError` naming it, with no dataset folder made."""
+    if workers is None and scheduler is None:
+        yield None
+        return
     try:
-        from distributed import Client, LocalCluster, as_completed
-        from distributed.scheduler import KilledWorker
+        from distributed import Client, LocalCluster
     except ImportError:
         raise ParameterError("workers" if workers is not None else "scheduler", workers or scheduler,
                              "needs Dask: pip install \"dask[distributed]\"") from None
     cluster = None
-    try:
-        if scheduler is not None:
-            client = Client(scheduler)
-        else:
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0")
-            client = Client(cluster)
+    if scheduler is not None:
         try:
-            futures = client.map(execute, todo, pure=False)
-            by_key = {f.key: t for f, t in zip(futures, todo)}
-            for fut in as_completed(futures):
-                try:
-                    row = fut.result()
-                except KilledWorker as err:  # the run killed its workers (distributed.scheduler allowed-failures times)
-                    row = lost(by_key[fut.key], err)
-                record(row)
-        finally:
-            client.close()
+            client = Client(scheduler, timeout=_CONNECT_TIMEOUT_S)
+        except (ValueError, OSError, TimeoutError) as err:
+            raise ParameterError("scheduler", scheduler, f"is no Dask scheduler that could be reached within "
+                                 f"{_CONNECT_TIMEOUT_S:g} s (e.g. tcp://host:8786): {type(err).__name__}: "
+                                 f"{' '.join(str(err).split())}") from None
+    else:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0")
+        client = Client(cluster)
+    try:
+        yield client
     finally:
+        client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _run_dask(todo, record, lost, client) -> None:
+    from distributed import as_completed
+    from distributed.scheduler import KilledWorker
+
+    futures = client.map(execute, todo, pure=False)
+    by_key = {f.key: t for f, t in zip(futures, todo)}
+    for fut in as_completed(futures):
+        try:
+            row = fut.result()
+        except KilledWorker as err:  # the run killed its workers (distributed.scheduler allowed-failures times)
+            row = lost(by_key[fut.key], err)
+        record(row)

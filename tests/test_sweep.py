@@ -146,6 +146,22 @@ def test_dask_local_cluster_gives_the_rows_of_the_local_default(reference, tmp_p
     _same_rows(df, reference)
 
 
+@pytest.mark.parametrize("address, words", [
+    ("not-an-address", "ValueError"),
+    ("tcp://127.0.0.1:1", "could be reached within 2 s"),  # port 1: nothing listens there
+])
+def test_a_bad_scheduler_address_is_refused_by_name(tmp_path, monkeypatch, address, words):
+    """A scheduler address that is no address, or one where no scheduler answers (the connect
+    timeout shortened to 2 s here), is a ParameterError naming it, and no dataset folder is made."""
+    pytest.importorskip("distributed")
+    monkeypatch.setattr(sweep, "_CONNECT_TIMEOUT_S", 2.0)
+    spec = _write_spec(tmp_path, '[[parameter]]\npath = "speed"\nvalues = [4.0]\n')
+    with pytest.raises(ParameterError) as err:
+        sweep.run(spec, out=tmp_path / "ds", scheduler=address)
+    assert err.value.field == "scheduler" and words in str(err.value)
+    assert not (tmp_path / "ds").exists()
+
+
 def test_workers_start_a_local_cluster(tmp_path):
     """``--workers 2`` starts its own LocalCluster; its rows are those of the local processes."""
     pytest.importorskip("distributed")
