@@ -597,9 +597,10 @@ def _prepare(out: Path, spec: Spec) -> None:
         raise ParameterError("--out", str(out), "exists and is not a sweep dataset (no spec.toml); choose another --out")
     from swmr.result_files import write_text_atomically
 
-    (out / "runs").mkdir(parents=True, exist_ok=True)
-    if not spec_file.exists():
+    if not spec_file.exists():  # spec.toml first, whole: a kill before runs/ leaves a dataset that resumes
+        out.mkdir(parents=True, exist_ok=True)
         write_text_atomically(spec_file, spec.text)
+    (out / "runs").mkdir(exist_ok=True)
 
 
 def default_out(spec: Spec) -> Path:

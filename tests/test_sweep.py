@@ -367,6 +367,29 @@ def test_bad_base_and_another_spec_in_the_dataset(tmp_path):
     assert done.returncode == 1 and done.stderr.count("\n") == 1 and "another sweep spec" in done.stderr
 
 
+def test_spec_toml_is_written_before_runs(tmp_path, monkeypatch):
+    """A new dataset gets its spec.toml (atomically) before its runs/ folder, so that a kill between
+    the two leaves a folder the sweep started again takes for its own (spec.toml, no runs/) and
+    completes, not one it refuses as "not a sweep dataset" (runs/, no spec.toml)."""
+    import swmr.result_files
+
+    real, seen = swmr.result_files.write_text_atomically, []
+
+    def write(path, text, *args, **kwargs):
+        seen.append((Path(path).name, (Path(path).parent / "runs").exists()))
+        return real(path, text, *args, **kwargs)
+
+    monkeypatch.setattr(swmr.result_files, "write_text_atomically", write)
+    spec = _write_spec(tmp_path, '[[parameter]]\npath = "speed"\nvalues = [4.0, 6.0]\n')
+    sweep.run(spec, out=tmp_path / "ds", processes=1)
+    assert seen == [("spec.toml", False)]
+    (tmp_path / "ds" / "runs" / (sweep.load_dataset(tmp_path / "ds").run_id[0] + ".parquet")).unlink()
+    (tmp_path / "ds" / "runs" / (sweep.load_dataset(tmp_path / "ds").run_id[0] + ".parquet")).unlink()
+    (tmp_path / "ds" / "runs").rmdir()  # the state a kill between the two leaves
+    df = sweep.run(spec, out=tmp_path / "ds", processes=1)
+    assert len(df) == 2 and (df.status == "ok").all()
+
+
 def test_sweep_report_calls_the_report(tmp_path):
     """``swmr sweep report DATASET`` writes the report of swmr.sweep_report beside the dataset."""
     pytest.importorskip("swmr.sweep_report")
