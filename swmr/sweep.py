@@ -623,7 +623,8 @@ def run(spec, out: str | os.PathLike | None = None, workers: int | None = None, 
         progress: A tqdm bar on stderr: done, failed, remaining, ETA.
 
     Raises:
-        ParameterError: A bad spec, naming the key; a dataset of another spec at ``out``.
+        ParameterError: A bad spec, naming the key; a dataset of another spec at ``out``; pyarrow
+            missing; a bad or unreachable ``scheduler``.
         ResultFileError: If another sweep is writing ``out``.
     """
     from swmr.result_files import FolderLock
@@ -636,6 +637,10 @@ def run(spec, out: str | os.PathLike | None = None, workers: int | None = None, 
         if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 1):
             raise ParameterError(name, n, "must be an integer >= 1")
     out = Path(out) if out is not None else default_out(spec)
+    try:
+        import pyarrow.parquet  # noqa: F401 (the rows are Parquet files: refused before any run, not after the first)
+    except ImportError:
+        raise ParameterError("out", str(out), "is a Parquet dataset, which needs pyarrow: pip install \"swmr[parquet]\"") from None
     tasks = spec.tasks()
     _check_scenarios(spec, tasks)
     with _dask_client(workers, scheduler) as client, FolderLock(out):

@@ -390,6 +390,19 @@ def test_spec_toml_is_written_before_runs(tmp_path, monkeypatch):
     assert len(df) == 2 and (df.status == "ok").all()
 
 
+def test_without_pyarrow_the_sweep_is_refused_before_any_run(tmp_path, monkeypatch):
+    """Without pyarrow (its import failing) the sweep is refused at once, saying how to install it:
+    no run is computed (execute is not called) and no dataset folder is made."""
+    spec = _write_spec(tmp_path, '[[parameter]]\npath = "speed"\nvalues = [4.0]\n')
+    calls = []
+    monkeypatch.setattr(sweep, "execute", lambda task: calls.append(task))
+    monkeypatch.setitem(sys.modules, "pyarrow", None)
+    monkeypatch.setitem(sys.modules, "pyarrow.parquet", None)
+    with pytest.raises(ParameterError, match=r'needs pyarrow: pip install "swmr\[parquet\]"'):
+        sweep.run(spec, out=tmp_path / "ds", processes=1)
+    assert calls == [] and not (tmp_path / "ds").exists()
+
+
 def test_sweep_report_calls_the_report(tmp_path):
     """``swmr sweep report DATASET`` writes the report of swmr.sweep_report beside the dataset."""
     pytest.importorskip("swmr.sweep_report")
