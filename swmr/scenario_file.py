@@ -525,6 +525,19 @@ def load_terrain(path: str | Path):
     return _terrain(doc, data.get("terrain", {"kind": "paper"}), path.parent, "flat" if standard else "paper")
 
 
+def schema_keys() -> dict[str, Any]:
+    """The keys a scenario file's tables allow (a fresh copy: changing it changes no loader).
+
+    Returns:
+        ``{"top": {key}, "terrain": {kind: {key}}, "track": {key}, "maneuver": {kind: {key}}}``:
+        the top-level keys, the ``[terrain]`` keys of each ``kind``, those of its ``left`` /
+        ``right`` tracks (kind ``paper``), and the ``[maneuver]`` keys of each ``kind`` (without
+        ``kind`` itself; ``straight`` has none: its manoeuvre is in ``[speed]``, ``[keeper]``, ``[arms]``).
+    """
+    return {"top": set(_TOP), "terrain": {k: set(v) for k, v in _TERRAIN.items()}, "track": set(_TRACK),
+            "maneuver": {k: set(v) for k, v in _MANEUVER.items()}}
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Read a :class:`Scenario` from a TOML file.
 

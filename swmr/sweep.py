@@ -281,13 +281,14 @@ def _schema_keys(doc: dict, parts: list) -> set[str] | None:
     subtree is a leaf value (an array, a number)."""
     import dataclasses
 
-    from swmr import scenario_file as sf
     from swmr.forces import CourseKeeperParams
     from swmr.params import ArmParams, RobotParams
-    from swmr.params_io import _SECTIONS
+    from swmr.params_io import _SECTIONS  # params_io has no public name for it (a one-line alias there would do)
+    from swmr.scenario_file import schema_keys
 
+    schema = schema_keys()
     if not parts:
-        return set(sf._TOP)
+        return schema["top"]
     head = parts[0]
     if head == "robot":
         if len(parts) == 1:
@@ -299,12 +300,12 @@ def _schema_keys(doc: dict, parts: list) -> set[str] | None:
         return None
     if head == "terrain" and len(parts) == 1:
         kind = doc.get("terrain", {}).get("kind", "paper") if isinstance(doc.get("terrain"), dict) else "paper"
-        return set(sf._TERRAIN.get(kind, {"kind"}))
+        return schema["terrain"].get(kind, {"kind"})
     if head == "terrain" and len(parts) == 2 and parts[1] in ("left", "right"):
-        return set(sf._TRACK)
+        return schema["track"]
     if head == "maneuver" and len(parts) == 1:
         kind = doc.get("maneuver", {}).get("kind", "straight") if isinstance(doc.get("maneuver"), dict) else "straight"
-        return {"kind"} | set(sf._MANEUVER.get(kind, {}))
+        return {"kind"} | schema["maneuver"].get(kind, set())
     if head == "speed" and len(parts) == 1:
         return {"times_s", "speeds_m_s", "start_x"}
     if head == "keeper" and len(parts) == 1:
@@ -376,9 +377,9 @@ def set_path(doc: dict, path: str, value: Any, *, where: str = "path") -> dict:
     if parts == ["speed"]:
         maneuver = doc.get("maneuver")
         if isinstance(maneuver, dict) and maneuver.get("kind", "straight") != "straight":
-            from swmr import scenario_file as sf
+            from swmr.scenario_file import schema_keys
 
-            if "speed_m_s" not in sf._MANEUVER[maneuver["kind"]]:
+            if "speed_m_s" not in schema_keys()["maneuver"].get(maneuver["kind"], set()):
                 raise ParameterError(where, path, f"is no single speed of [maneuver] kind = {maneuver['kind']!r}; "
                                      "name its key, e.g. maneuver.v0_m_s")
             maneuver["speed_m_s"] = value

@@ -403,6 +403,29 @@ def test_without_pyarrow_the_sweep_is_refused_before_any_run(tmp_path, monkeypat
     assert calls == [] and not (tmp_path / "ds").exists()
 
 
+def test_the_sweep_reads_the_scenario_schema_by_its_public_function():
+    """swmr.scenario_file.schema_keys: the tables' keys the loader allows, as copies (changing them
+    changes no loader), and the sweep uses no private name of swmr.scenario_file."""
+    import ast
+
+    from swmr import scenario_file
+
+    keys = scenario_file.schema_keys()
+    assert {"duration_s", "robot", "terrain", "maneuver"} <= keys["top"]
+    assert {"road_class", "seed"} <= keys["terrain"]["iso8608"] and keys["track"] == {"rise", "flat_end",
+                                                                                       "quintic_length", "wavelength"}
+    assert "speed_m_s" in keys["maneuver"]["double_lane_change"] and keys["maneuver"]["straight"] == set()
+    keys["top"].clear()
+    keys["terrain"]["iso8608"].clear()
+    assert scenario_file.schema_keys()["top"] and scenario_file.schema_keys()["terrain"]["iso8608"]
+    tree = ast.parse(Path(sweep.__file__).read_text())
+    private = [n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute) and n.attr.startswith("_")
+               and isinstance(n.value, ast.Name) and n.value.id == "sf"]
+    private += [a.name for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module == "swmr.scenario_file"
+                for a in n.names if a.name.startswith("_")]
+    assert private == []
+
+
 def test_sweep_report_calls_the_report(tmp_path):
     """``swmr sweep report DATASET`` writes the report of swmr.sweep_report beside the dataset."""
     pytest.importorskip("swmr.sweep_report")
