@@ -42,7 +42,8 @@ dataset ``DATASET/``:
   when there are none), ``swmr_version``, ``pinocchio_version``, ``numpy_version``, ``engine``.
 
 The run files are the record: a sweep started again on the same dataset runs only the run_ids
-that have no file (a killed sweep loses at most its runs in flight; a temporary file left by the
+that have no file, or whose row says ``worker lost`` (its worker process died: not a result of the
+run; its new row replaces it) (a killed sweep loses at most its runs in flight; a temporary file left by the
 kill is removed). The dataset is locked (:class:`swmr.result_files.FolderLock`) while a sweep
 writes it. A failed run (diverged, physically invalid, stopped, a refused step or value, any
 other exception in the worker) is a row with its status and message; it never stops the sweep.
@@ -562,6 +563,19 @@ def _done(runs: Path) -> set[str]:
     return {p.stem for p in runs.glob("*.parquet") if not p.name.startswith(".")}
 
 
+def _lost(runs: Path) -> set[str]:
+    """The run_ids of the rows "worker lost" (a failed row whose worker died, e.g. by the OOM killer:
+    not a result of the run itself), run again when the sweep resumes (the new row replaces it)."""
+    import pyarrow.parquet as pq
+
+    lost = set()
+    for rid in _done(runs):
+        row = pq.read_table(runs / f"{rid}.parquet", columns=["status", "message"]).to_pylist()[0]
+        if row["status"] == "failed" and str(row["message"]).startswith("worker lost"):
+            lost.add(rid)
+    return lost
+
+
 def load_dataset(path: str | os.PathLike):
     """The rows of the sweep dataset ``path``: a DataFrame, one row per run file, sorted by run_id
     (temporary files ignored).
@@ -649,7 +663,7 @@ def run(spec, out: str | os.PathLike | None = None, workers: int | None = None, 
         runs = out / "runs"
         for stale in [*runs.glob(".*.tmp"), *(out / "series").glob(".*.tmp")]:  # a kill's half-written file:
             stale.unlink(missing_ok=True)                                     # the lock says no one writes it
-        done = _done(runs)
+        done = _done(runs) - _lost(runs)
         foreign = done - {t["run_id"] for t in tasks}
         if foreign:
             raise ParameterError("--out", str(out), f"holds {len(foreign)} runs that are not of this spec (e.g. "

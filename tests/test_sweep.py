@@ -244,7 +244,9 @@ def test_diverged_and_stopped_runs_are_told_apart(tmp_path, monkeypatch):
 def test_a_worker_killed_by_a_signal_is_its_runs_row(tmp_path, monkeypatch):
     """A run whose worker process dies (SIGKILL from inside the run, by the test hook
     SWMR_TEST_SWEEP_KILL read in the worker) breaks the pool; that run becomes a failed row
-    ("worker lost") and every other run completes in a new pool, with the rows of a clean sweep."""
+    ("worker lost") and every other run completes in a new pool, with the rows of a clean sweep.
+    The sweep started again (the worker no longer killed) runs that run again, and only it: its row
+    is now the clean sweep's, the other row files are not rewritten."""
     spec = _write_spec(tmp_path, '[[parameter]]\npath = "speed"\nvalues = [3.0, 4.0, 5.0, 6.0, 7.0, 8.0]\n')
     clean = sweep.run(spec, out=tmp_path / "clean", processes=1).set_index("run_id")
     victim = clean.index[2]
@@ -255,6 +257,13 @@ def test_a_worker_killed_by_a_signal_is_its_runs_row(tmp_path, monkeypatch):
     others = df.drop(index=victim)
     assert (others["status"] == "ok").all()
     _same_rows(others.reset_index(), clean.drop(index=victim).reset_index())
+    monkeypatch.delenv("SWMR_TEST_SWEEP_KILL")
+    runs = tmp_path / "ds" / "runs"
+    before = {p.name: p.stat().st_ino for p in runs.glob("*.parquet") if p.stem != victim}
+    again = sweep.run(spec, out=tmp_path / "ds", processes=2)
+    _same_rows(again, clean.reset_index())
+    assert {p.name: p.stat().st_ino for p in runs.glob("*.parquet") if p.stem != victim} == before
+    assert sorted(p.name for p in runs.iterdir()) == sorted(f"{r}.parquet" for r in clean.index)
 
 
 def test_road_class_sweep_scales_the_response_by_the_class_step(tmp_path):
