@@ -176,7 +176,9 @@ def test_failed_runs_are_rows_and_the_others_complete(tmp_path, monkeypatch):
     """Failures: a negative stiffness (refused by the parameters), a stiffness whose bump stops the
     step check refuses at dt = 5 ms, a gravity that pushes the wheels into the ground at once
     (physically invalid) and an unexpected exception in the worker are rows with their status and
-    message; the runs beside them are ok."""
+    message; the runs beside them are ok. No real run here diverges: the step check refuses, before
+    integrating, every divergence found (the 1e9 N/m stiffness is such a refusal, a "failed" row), so
+    the "diverged" and "stopped" statuses are shown in the next test, raised by a stand-in simulate."""
     spec = _write_spec(tmp_path, (
         '[[parameter]]\npath = "robot.suspension.stiffness"\nvalues = [-1.0, 4.5e5, 1e9]\n'
         '[[parameter]]\npath = "robot.gravity"\nvalues = [9.81, 500.0]\n'
@@ -210,10 +212,13 @@ def test_failed_runs_are_rows_and_the_others_complete(tmp_path, monkeypatch):
 
 
 def test_diverged_and_stopped_runs_are_told_apart(tmp_path, monkeypatch):
-    """The step check refuses the steps that would diverge (above), so a divergence and a stop
-    (simulate's SimulationDiverged, its partial's status "stopped" e.g. off a heightmap's edge) are
-    raised here by a stand-in simulate: the rows say diverged and stopped, with the error's message
-    and, for the stop, the metrics of the samples it kept (those of run_metrics on them)."""
+    """The "diverged" and "stopped" rows here come from a stand-in simulate, not from a real run:
+    the step check refuses every divergence found so far before it happens (a "failed" row, above),
+    so no real scenario is known that diverges. The stand-in raises simulate's SimulationDiverged
+    (for the stop, with a partial whose status is "stopped", e.g. off a heightmap's edge): the rows
+    say diverged and stopped, with the error's message and, for the stop, the metrics of the samples
+    it kept (those of run_metrics on them). What this checks is the sweep's mapping of the errors
+    to statuses and metrics, not that a divergence is detected."""
     import swmr.simulate
     from swmr.errors import SimulationDiverged
     from swmr.metrics import run_metrics
