@@ -7,6 +7,7 @@ A sweep spec (TOML, see ``scenarios/sweeps/``)::
     seed = 1                       # random / lhs: the draw's seed
     engine = "compiled"            # optional: swmr.simulate.simulate's engine
     series = false                 # optional: also write each run's time series
+    point = [0.3, 0.0, 0.2]        # optional: the ISO 2631-1 point of the base [m, base frame]
 
     [base]
     scenario = "../paper.toml"     # relative to the spec file
@@ -82,7 +83,7 @@ from swmr.errors import ParameterError
 
 DESIGNS = ("grid", "random", "lhs")
 STATUSES = ("ok", "diverged", "physically_invalid", "stopped", "failed")
-_SPEC_KEYS = {"base", "parameter", "design", "samples", "seed", "engine", "series"}
+_SPEC_KEYS = {"base", "parameter", "design", "samples", "seed", "engine", "series", "point"}
 _PARAMETER_KEYS = {"path", "values", "low", "high"}
 _PATH = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[\d+\])*(\.[A-Za-z_][A-Za-z0-9_]*(\[\d+\])*)*$")
 _PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
@@ -105,6 +106,9 @@ class Spec:
         base: The base scenario document, with the ``[base]`` overrides.
         parameters: ``[(path, values or (low, high))]``.
         design, samples, seed, engine: As in the spec.
+        point: The spec's ``point`` (x, y, z) [m, base frame], where the ISO 2631-1 metrics are
+            taken (:func:`swmr.metrics.run_metrics`), or None (its default: the base frame's origin).
+            It is the spec's, not the run's: not in the run_id (a dataset is of one spec).
     """
 
     def __init__(self, data: dict, *, path: Path | None = None, text: str | None = None):
@@ -135,6 +139,11 @@ class Spec:
         self.series = data.get("series", False)
         if not isinstance(self.series, bool):
             raise ParameterError(f"{where}: series", self.series, "must be true or false (write each run's time series)")
+        point = data.get("point")
+        if point is not None and (not isinstance(point, list) or len(point) != 3 or not all(map(_finite, point))):
+            raise ParameterError(f"{where}: point", point, "must be [x, y, z]: 3 finite numbers [m], the point of the "
+                                 "base (base frame) where the ISO 2631-1 metrics (aw_x, aw_y, aw_z) are taken")
+        self.point = tuple(float(c) for c in point) if point is not None else None
         self.engine = data.get("engine")
         if self.engine is not None:
             from swmr.simulate import ENGINES
@@ -237,7 +246,7 @@ class Spec:
                 continue
             seen.add(rid)
             tasks.append({"run_id": rid, "document": doc, "base_path": str(self.base_path), "params": point,
-                          "engine": self.engine, "series": self.series})
+                          "engine": self.engine, "series": self.series, "point": self.point})
         return tasks
 
 
@@ -458,10 +467,10 @@ def _versions() -> dict[str, str]:
     return _VERSIONS
 
 
-def _metrics(result) -> dict[str, float]:
+def _metrics(result, point=None) -> dict[str, float]:
     from swmr.metrics import run_metrics
 
-    return {f"metric.{k}": float(v) for k, v in run_metrics(result).items()}
+    return {f"metric.{k}": float(v) for k, v in run_metrics(result, point=point).items()}
 
 
 def _status(err: BaseException) -> str:
@@ -506,7 +515,7 @@ def execute(task: dict) -> dict:
     metrics: dict[str, float] = {}
     if result is not None and len(result):
         try:
-            metrics = _metrics(result)
+            metrics = _metrics(result, task.get("point"))
         except Exception as err:  # noqa: BLE001 (metrics of a partial run may be undefined)
             if row["status"] == "ok":
                 row["status"], row["message"] = "failed", f"metrics: {type(err).__name__}: {err}"

@@ -440,6 +440,33 @@ def test_the_sweep_reads_the_scenario_schema_by_its_public_function():
     assert private == []
 
 
+def test_the_spec_point_is_where_the_comfort_metrics_are_taken(tmp_path):
+    """``point = [x, y, z]`` [m, base frame]: the rows' ISO 2631-1 metrics are run_metrics' at that
+    point (the same run_ids, another aw_z: 0.6 m ahead of the base origin the pitch on the class C
+    road adds to the vertical acceleration, measured 0.0735 against 0.0754 m/s^2 in 0.5 s at 4 m/s;
+    the test asks > 1%), equal to run_metrics at that point; the other metrics do not change. A bad
+    point is refused by name. (The paper's scenario in 0.1 s gives aw_z ~ 5e-15: no test there.)"""
+    from swmr.metrics import run_metrics
+    from swmr.simulate import simulate
+
+    body = (f'[base]\nscenario = "{ROOT / "scenarios" / "iso8608_class_c.toml"}"\nduration_s = 0.5\n'
+            '[[parameter]]\npath = "speed"\nvalues = [4.0]\n')
+    (tmp_path / "a.toml").write_text(body)
+    (tmp_path / "b.toml").write_text("point = [0.6, 0.0, 0.0]\n" + body)
+    here = sweep.run(tmp_path / "a.toml", out=tmp_path / "a", processes=1)
+    ahead = sweep.run(tmp_path / "b.toml", out=tmp_path / "b", processes=1)
+    assert list(here.run_id) == list(ahead.run_id)
+    task = sweep.Spec.load(tmp_path / "b.toml").tasks()[0]
+    ref = run_metrics(simulate(sweep.scenario_from_document(task["document"], task["base_path"])), point=(0.6, 0.0, 0.0))
+    assert ahead["metric.aw_z"][0] == ref["aw_z"]  # the same computation: to the bit
+    assert np.isfinite(here["metric.aw_z"][0]) and abs(ahead["metric.aw_z"][0] / here["metric.aw_z"][0] - 1) > 0.01
+    assert ahead["metric.dlc_peak"][0] == here["metric.dlc_peak"][0]
+    for bad in ("[0.6, 0.0]", '["a", 0.0, 0.0]', "[0.0, 0.0, nan]", "0.6"):
+        with pytest.raises(ParameterError, match=r"spec.toml: point = .* must be \[x, y, z\]: 3 finite numbers"):
+            (tmp_path / "spec.toml").write_text(f"point = {bad}\n" + body)
+            sweep.Spec.load(tmp_path / "spec.toml")
+
+
 def test_sweep_report_calls_the_report(tmp_path):
     """``swmr sweep report DATASET`` writes the report of swmr.sweep_report beside the dataset."""
     pytest.importorskip("swmr.sweep_report")
