@@ -58,6 +58,17 @@ process), 14.1 s and 16.7 s. ``workers=N`` starts a
 existing Dask cluster (its workers need swmr and the scenario's files at the same paths). The
 rows do not depend on which ran them (only ``wall_time_s`` does).
 
+The local workers are started by a fork server (``multiprocessing`` "forkserver", which imports
+swmr once), not forked from the sweep's process: a forked worker held the dataset lock and the
+pool's pipes, so that after a SIGKILL of the sweep's process alone it lived on, waiting, and the
+sweep could not be started again. Each worker also exits when the sweep's process is gone. The
+price, measured on 2 cores (figures above were with fork): the 40 runs of 0.2 s on 2 processes
+take 2.1-2.3 s in a fresh process (the fork server's start and imports), 1.26 s with the fork
+server running (each worker still loads numba's cache), against 0.7-0.8 s forked; a fixed ~0.5-1.5 s
+per sweep, nothing per run. As with any non-fork start method, a script calling :func:`run` with
+``processes`` > 1 must guard its top level with ``if __name__ == "__main__":`` (the workers import
+the main module; the CLI and notebooks need nothing).
+
 Test hooks, read in the worker, with no other use: ``SWMR_TEST_SWEEP_DELAY`` (seconds, float)
 makes each run sleep that long, so that a test can kill a sweep in the middle;
 ``SWMR_TEST_SWEEP_KILL`` (a run_id) makes the worker of that run SIGKILL itself, as the OOM
