@@ -13,7 +13,7 @@ from typing import Any
 from swmr.errors import InputFileError, ParameterError
 from swmr.params import ArmParams, BaseParams, DriveParams, RobotParams, SuspensionParams, TireParams, WheelParams
 
-_SECTIONS = {
+SECTIONS = {  # the tables of a robot document, by key: their parameter classes
     "base": BaseParams,
     "wheel": WheelParams,
     "suspension": SuspensionParams,
@@ -76,7 +76,7 @@ def params_from_dict(data: dict, base: RobotParams | None = None) -> RobotParams
         from swmr.urdf_base import BaseSpec
 
         changes["base"] = _build(BaseSpec, data["base"], "base")
-    for key, cls in _SECTIONS.items():
+    for key, cls in SECTIONS.items():
         if key in changes:
             continue
         if key in data:

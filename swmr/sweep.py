@@ -304,7 +304,7 @@ def _schema_keys(doc: dict, parts: list) -> set[str] | None:
 
     from swmr.forces import CourseKeeperParams
     from swmr.params import ArmParams, RobotParams
-    from swmr.params_io import _SECTIONS  # params_io has no public name for it (a one-line alias there would do)
+    from swmr.params_io import SECTIONS
     from swmr.scenario_file import schema_keys
 
     schema = schema_keys()
@@ -314,8 +314,8 @@ def _schema_keys(doc: dict, parts: list) -> set[str] | None:
     if head == "robot":
         if len(parts) == 1:
             return {f.name for f in dataclasses.fields(RobotParams)} | {"urdf", "base_link", "base_locked", "urdf_wheels"}
-        if parts[1] in _SECTIONS and len(parts) == 2:
-            return {f.name for f in dataclasses.fields(_SECTIONS[parts[1]])}
+        if parts[1] in SECTIONS and len(parts) == 2:
+            return {f.name for f in dataclasses.fields(SECTIONS[parts[1]])}
         if parts[1] == "arms" and len(parts) == 3:
             return {f.name for f in dataclasses.fields(ArmParams)} | {"urdf", "root", "tip"}
         return None
@@ -371,12 +371,12 @@ def _is_leaf(doc: dict, parts: list) -> bool:
     speed, keeper, maneuver, arms)."""
     if any(isinstance(p, int) for p in parts) or _schema_keys(doc, parts[:-1]) is None:
         return False
-    from swmr.params_io import _SECTIONS
+    from swmr.params_io import SECTIONS
 
     if len(parts) == 1:
         return parts[0] not in ("robot", "terrain", "speed", "keeper", "maneuver", "arms")
     if parts[0] == "robot" and len(parts) == 2:
-        return parts[1] not in _SECTIONS and parts[1] not in ("urdf_wheels", "arms")
+        return parts[1] not in SECTIONS and parts[1] not in ("urdf_wheels", "arms")
     if parts[0] == "terrain" and len(parts) == 2:
         return parts[1] not in ("left", "right")
     return True
