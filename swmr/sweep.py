@@ -769,8 +769,9 @@ def _pool(n: int):
                                initializer=_worker_start, initargs=(dict(os.environ),))
 
 
-_PRELOAD = ["swmr.sweep", "swmr.simulate", "swmr.scenario_file", "swmr.metrics", "pyarrow.parquet"]
-"""Modules the fork server imports once, so that each worker forked from it starts warm."""
+_PRELOAD = ["swmr.sweep", "swmr.simulate", "swmr.scenario_file", "swmr.metrics", "pyarrow.parquet", "swmr.compiled.preload"]
+"""Modules the fork server imports once, so that each worker forked from it starts warm (the last one
+compiles or loads the simulation kernels: :mod:`swmr.compiled.preload`)."""
 
 
 def _worker_start(environ: dict[str, str]) -> None:

@@ -52,3 +52,19 @@ def warm_up(kind: str, dyn, make) -> float:
     except (SwmrError, np.linalg.LinAlgError):  # only the compilation matters here; a run reports its own
         pass
     return time.perf_counter() - t0
+
+
+def warm_all() -> None:
+    """Compile (or load from numba's cache) the kernels of both tractions now, on the paper robot:
+    for a process that forks workers (the sweep's fork server), so that each starts warm."""
+    from swmr.compiled.integrator import CompiledIntegrator
+    from swmr.compiled.tire_step import CompiledTireIntegrator
+    from swmr.dynamics import RobotDynamics
+    from swmr.maneuver import Scenario
+    from swmr.model import build_robot
+    from swmr.params import PAPER, with_value
+
+    for kind, params, make in (("paper", PAPER, CompiledIntegrator),
+                               ("tire", with_value(PAPER, "traction", "tire"), CompiledTireIntegrator)):
+        scenario = Scenario.paper().replace(robot=params)
+        warm_up(kind, RobotDynamics(build_robot(params), scenario), make)
