@@ -264,16 +264,17 @@ def make_staging(directory: Path) -> Path:
     return staging
 
 
-def write_text_atomically(path: str | os.PathLike, text: str) -> Path:
-    """Write ``text`` to ``path`` complete or not at all (a temporary file beside it, flushed and
-    renamed over it: a full disk or a kill never leaves half a file), mode 0644; returns the path."""
+def write_atomically(path: str | os.PathLike, write) -> Path:
+    """Write ``path`` complete or not at all: ``write(fh)`` fills a temporary binary file beside it,
+    which is flushed, synced and renamed over ``path`` (a full disk or a kill never leaves half a
+    file), mode 0644; returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        with os.fdopen(fd, "wb") as fh:
             os.fchmod(fh.fileno(), 0o644)  # mkstemp's 0600 would make the file private
-            fh.write(text)
+            write(fh)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
@@ -281,6 +282,11 @@ def write_text_atomically(path: str | os.PathLike, text: str) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def write_text_atomically(path: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` complete or not at all (:func:`write_atomically`)."""
+    return write_atomically(path, lambda fh: fh.write(text.encode("utf-8")))
 
 
 def fsync_path(path: Path) -> None:

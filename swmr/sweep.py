@@ -559,24 +559,13 @@ def _write_row(runs: Path, row: dict) -> Path:
 
 
 def _write_table(path: Path, table) -> Path:
-    """The Parquet file ``path`` of ``table``, complete or not at all (a temporary file beside it,
-    flushed, renamed over it)."""
-    import tempfile
-
+    """The Parquet file ``path`` of ``table``, complete or not at all
+    (:func:`swmr.result_files.write_atomically`)."""
     import pyarrow.parquet as pq
 
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            os.fchmod(fh.fileno(), 0o644)
-            pq.write_table(table, fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    from swmr.result_files import write_atomically
+
+    return write_atomically(path, lambda fh: pq.write_table(table, fh))
 
 
 def _done(runs: Path) -> set[str]:

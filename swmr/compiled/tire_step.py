@@ -34,6 +34,7 @@ import pinocchio as pin
 from swmr import validate
 from swmr.compiled import tire as T
 from swmr.compiled.lie import tangent_series
+from swmr.compiled.linalg import free_accelerations
 from swmr.compiled.reference import pack_trajectories, quintic, speed_reference
 from swmr.compiled.terrain import pack_terrain
 from swmr.compiled.warm import warm_up
@@ -103,39 +104,10 @@ def _solve(M, nle, W, ti, out, torques):
     free = ti[ti[TI_OFF_FREE]:ti[TI_OFF_FREE] + n_f]
     pres = ti[ti[TI_OFF_PV]:ti[TI_OFF_PV] + n_p]
     a, tau, rhs = W[ACC], W[TAU], W[RHS]
-    for r in range(n_f):
-        i = free[r]
-        x = tau[i] - nle[i]
-        for c in range(n_p):
-            x -= M[i, pres[c]] * a[pres[c]]
-        rhs[r] = x
-    L = np.empty((n_f, n_f))
-    for j in range(n_f):
-        d = M[free[j], free[j]]
-        for k in range(j):
-            d -= L[j, k] * L[j, k]
-        if not d > 0.0:  # also NaN
-            out[OUT_BAD] = j
-            return NOT_POSITIVE
-        d = math.sqrt(d)
-        L[j, j] = d
-        for i in range(j + 1, n_f):
-            x = M[free[i], free[j]]
-            for k in range(j):
-                x -= L[i, k] * L[j, k]
-            L[i, j] = x / d
-    for i in range(n_f):
-        x = rhs[i]
-        for k in range(i):
-            x -= L[i, k] * rhs[k]
-        rhs[i] = x / L[i, i]
-    for i in range(n_f - 1, -1, -1):
-        x = rhs[i]
-        for k in range(i + 1, n_f):
-            x -= L[k, i] * rhs[k]
-        rhs[i] = x / L[i, i]
-    for r in range(n_f):
-        a[free[r]] = rhs[r]
+    pivot = free_accelerations(M, nle, tau, a, rhs, np.empty((n_f, n_f)), free, pres)
+    if pivot >= 0:
+        out[OUT_BAD] = pivot
+        return NOT_POSITIVE
     if torques:
         taup = W[TAUP]
         for c in range(n_p):
