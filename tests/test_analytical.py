@@ -70,6 +70,7 @@ def test_equilibrium_carries_the_weight_through_the_suspension():
     assert np.all(model.preload / PAPER.wheel.mass > 60 * PAPER.gravity)
 
 
+@pytest.mark.slow
 def test_b_has_every_contract_column(full_and_quarter):
     """B fills the data contract (base, wheels, arms, wrenches, course keeper)."""
     from swmr.result import CONTRACT_COLUMNS, STABILITY_COLUMNS
@@ -80,6 +81,7 @@ def test_b_has_every_contract_column(full_and_quarter):
     assert np.all(np.isfinite(b.df.to_numpy()))
 
 
+@pytest.mark.slow
 def test_a_and_b_are_close_but_not_equal(full_and_quarter):
     """The paper's reduced model follows A to a few percent on the paper terrain.
 

@@ -66,6 +66,7 @@ def _skip_unsupported(case) -> None:
         pytest.skip("no FIFOs on this OS")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
 def test_corpus_case(case, base, runner, tmp_path):
     """One bad input through the CLI in a limited child process: a clear one-line error (or, for
@@ -77,6 +78,7 @@ def test_corpus_case(case, base, runner, tmp_path):
 FRESH = [c for c in CASES if c.fresh]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(FRESH_ALL, reason="every case already ran in a fresh interpreter")
 @pytest.mark.parametrize("case", FRESH, ids=[c.id for c in FRESH])
 def test_corpus_case_in_a_fresh_interpreter(case, base, tmp_path):
@@ -153,6 +155,7 @@ def test_every_bad_case_names_what_is_at_fault():
     assert make_corpus.blame(next(c for c in CASES if c.id == "res-view-state-nan-q")) == ("state.npz",)
 
 
+@pytest.mark.slow
 def test_zip_bomb_is_genuine(base):
     """The zip bomb inflates to the size its directory states (3.9 GB) and its CRC holds: the
     heightmap and state cases test a real bomb, not a broken zip. Read in 16 MB pieces."""
@@ -270,6 +273,7 @@ print(json.dumps(out))
 """
 
 
+@pytest.mark.slow
 def test_urdf_reader_expands_no_entities():
     """No command reads a user's URDF (swmr writes its own from the parameters), but the reader it
     uses, swmr.model.model_from_urdf (Pinocchio's urdfdom), expands neither the billion laughs
@@ -370,6 +374,7 @@ def test_scenario_loader_on_mutated_bytes(scratch, data):
 # --- hypothesis: result folders ------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_no_byte_of_the_manifest_changes_unnoticed(base, tmp_path):
     """manifest.json cannot change by one byte and still load: each byte replaced by the next value,
     and each hex digit of manifest_sha256 by each of the 15 other hex digits, is refused with an error

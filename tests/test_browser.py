@@ -22,6 +22,8 @@ from swmr.maneuver import Scenario, SpeedProfile
 from swmr.simulate import simulate
 from swmr.viz import Viewer, scene_html
 
+pytestmark = pytest.mark.slow  # the whole file: browser or subprocess tests (pytest -m 'not slow' skips it)
+
 CHROMIUM = Path("/usr/bin/chromium")
 WINDOW = (800, 600)
 

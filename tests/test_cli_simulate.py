@@ -30,6 +30,7 @@ def cli_run(tmp_path_factory):
     return out, proc.stdout
 
 
+@pytest.mark.slow
 def test_cli_writes_every_contract_column(cli_run):
     out, stdout = cli_run
     for name in ("timeseries.csv", "summary.json", "state.npz", "robot.json", "manifest.json", "base_motion.png",
@@ -50,6 +51,7 @@ def test_cli_writes_every_contract_column(cli_run):
     assert f"{'support-moment margin':<22}{m['min']:>12.4g}{m['t']:>12.4g}  {m['edge']}" in stdout
 
 
+@pytest.mark.slow
 def test_result_load_round_trips(cli_run):
     out, _ = cli_run
     res = Result.load(out)

@@ -102,6 +102,7 @@ def states(draw, model, arms):
     return q, v, a, ee
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data())
 def test_matches_rnea_at_random_states(subject, data):

@@ -70,6 +70,7 @@ def verification(tmp_path_factory):
     return out, table, passed
 
 
+@pytest.mark.slow
 def test_run_verification_passes_and_covers_the_channels(verification):
     """A, B and C all compared, per channel; A-C passes the gate."""
     _, table, passed = verification
@@ -80,6 +81,7 @@ def test_run_verification_passes_and_covers_the_channels(verification):
         assert (table["channel"] == ch).sum() == 2, ch
 
 
+@pytest.mark.slow
 def test_report_opens_with_the_table_and_embeds_the_figures(verification):
     """report.md: a title, then the table; every figure is named and embedded, and exists."""
     out, _, _ = verification
@@ -113,6 +115,7 @@ def _perturbed_c(original):
     return fake
 
 
+@pytest.mark.slow
 def test_cli_passes_and_fails(tmp_path, monkeypatch):
     """`swmr verify sim --duration` exits 0 when A and C agree and 1 when C carries a 1% heavier
     base (B is replaced by a copy of A in the failing run, to keep the test quick)."""
@@ -240,6 +243,7 @@ def test_a_nan_in_a_state_fails_and_is_named(paper_robot):
     assert compare.non_finite_states({"A": results["A"]}) == []
 
 
+@pytest.mark.slow
 def test_cli_fails_on_a_nan_and_names_it(tmp_path, monkeypatch):
     """`swmr verify sim` with a C whose base_z has one NaN (a copy of A, B too, to keep it quick):
     exit 1, the deciding channel and its time printed, and the group maximum shows nan (not the

@@ -12,7 +12,6 @@ load over its mass: a position rounding of the wheel becomes an acceleration thr
 from __future__ import annotations
 
 import dataclasses
-import math
 from pathlib import Path
 
 import numpy as np
@@ -163,6 +162,7 @@ def test_a_run_of_every_robot_equals_the_python_run(robot, prescribed):
     _compare_runs(sc, duration=1.5)
 
 
+@pytest.mark.slow
 def test_the_paper_manoeuvre_equals_the_python_run():
     _compare_runs(Scenario.paper(), duration=8.0)
 

@@ -147,6 +147,7 @@ def test_model_a_equilibrium_is_at_rest_in_mujoco(paper_robot):
     np.testing.assert_allclose(mjr.last["tire"].sum(), 27_436 * PAPER.gravity, rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_a_and_c_agree_on_the_shortened_paper_manoeuvre(runs):
     """nRMS(A - C) < 1% on base z, roll, pitch and the suspension forces, < 2% on the wrenches.
 
@@ -174,6 +175,7 @@ def test_arm_tracking_error_is_below_1e_4_rad(runs):
     assert np.ptp(a.df["armR_q2"]) > 0.5  # the arms did move
 
 
+@pytest.mark.slow
 def test_remaining_difference_is_the_time_step():
     """The A-C difference shrinks at RK4's order when dt halves (it is integration error of two
     different fourth-order schemes on SE(3), not a modelling difference).
@@ -191,6 +193,7 @@ def test_remaining_difference_is_the_time_step():
     assert np.all(ratio > 10.0), ratio  # 16 for a 4th-order error; a modelling error would give ~1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "field, factor",
     [("base.mass", 1.01), ("suspension.stiffness", 1.03), ("suspension.damping", 1.05)],
@@ -327,6 +330,7 @@ def test_slip_states_are_integrated_by_mujocos_rk4():
     np.testing.assert_allclose(d.act[mjr.adr_slip], expected, rtol=0, atol=1e-14)  # round-off only
 
 
+@pytest.mark.slow
 def test_tire_traction_run_in_c_has_the_tire_columns_and_locks_the_wheels():
     """A 1.2 s C run on tire traction, wheels locked from 0.6 s: the table has every tire column,
     finite; before the lock the driver holds 8 m/s with slips near 0; from the lock the spin
@@ -410,6 +414,7 @@ def lane_change_runs():
     return simulate(sc), simulate_mujoco(sc)
 
 
+@pytest.mark.slow
 def test_tire_traction_double_lane_change_agrees_with_pinocchio(lane_change_runs):
     """Model C (MuJoCo: its own kinematics, mass matrix and RK4, slip states as activations) and
     model A (Pinocchio) on the double lane change: nRMS(C - A) < 1e-4 on the base pose, every tire

@@ -72,6 +72,7 @@ def test_the_isotropic_coherence_is_the_integral_of_the_isotropic_spectrum(wavin
     assert isotropic_rho(0.0, separation, waviness) == 1.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("road_class", ["A", "C", "E"])
 def test_the_welch_psd_of_the_profiles_is_the_class_gd_over_octave_bands(road_class):
     """The Welch PSD of both tracks, averaged over 20 seeds and over each octave band of
@@ -169,6 +170,7 @@ def _pooled(pairs, roads):
                      for pair, acc in sums.items()}
 
 
+@pytest.mark.slow
 def test_the_2d_surface_has_the_spectrum_on_every_line_and_the_coherence_at_every_distance():
     """surface="2d": a line between the tracks has the class's PSD (octave bands within 10 %), and
     lines 0.2 m, 1.0 m and 3.4 m apart (neighbours, a wheel's offset, the tracks) the isotropic

@@ -64,6 +64,7 @@ def test_the_compiled_series_equals_the_numpy_one(angle, rng):
     assert not tangent_series(np.array([0.0, 0.0, 0.0, SERIES_ANGLE, 0.0, 0.0]), J, np.zeros((24, 6)))  # Pinocchio's part
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ["compiled", "python"])
 def test_rk4_is_fourth_order_again_below_5_ms(engine):
     """The paper manoeuvre (6 s, arms lifting from 2 s) against a run at 0.3125 ms: halving the

@@ -219,6 +219,7 @@ def test_undecodable_or_too_deep_files_are_refused(tmp_path, content, pattern):
     assert time.perf_counter() - t0 < 5.0  # a scan of 200 kB: well under a second
 
 
+@pytest.mark.slow
 def test_swmr_simulate_dev_zero_ends_at_once():
     """`swmr simulate /dev/zero` neither reads forever nor prints a traceback."""
     proc = subprocess.run(

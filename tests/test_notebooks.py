@@ -18,6 +18,7 @@ def test_there_are_notebooks():
     assert [p.name[:2] for p in PATHS] == [f"{i:02d}" for i in range(1, len(PATHS) + 1)] and len(PATHS) >= 3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", PATHS, ids=[p.stem for p in PATHS])
 def test_notebook_runs(path, tmp_path):
     """Executes every cell in a fresh kernel, working directory a tmp dir (files land there, not in the

@@ -391,6 +391,7 @@ def test_streamed_cli_files_equal_the_api_save(tmp_path, monkeypatch):
         assert {i.compress_type for i in z.infolist()} == {zipfile.ZIP_STORED}
 
 
+@pytest.mark.slow
 def test_the_heightmap_travels_with_the_result(tmp_path):
     """A heightmap scenario's grid is saved in the result (hashed in the manifest); `swmr view --html`
     draws it after the folder is moved and the original heightmap file is gone."""

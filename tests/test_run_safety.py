@@ -117,6 +117,7 @@ def state_of(out: Path, before: dict[str, bytes] | None = None, reference=None) 
     return "new"
 
 
+@pytest.mark.slow
 def test_two_runs_into_one_folder_leave_one_complete_result(tmp_path):
     """Two `swmr simulate --out SAME` at once, 10 times: each run either finished or was refused at once
     with the lock message naming the holder's pid; the folder is always one complete result, written by
@@ -148,6 +149,7 @@ def test_two_runs_into_one_folder_leave_one_complete_result(tmp_path):
     assert refused >= 1  # the runs did overlap at least once (measured: 6-10 of 10 pairs)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("moment", ["simulate", "save"])
 def test_sigkill_leaves_the_previous_result_the_new_one_or_nothing(tmp_path, previous, moment):
     """SIGKILL at a random moment (seeded) of the run or of the save (slowed by the test hook
@@ -194,6 +196,7 @@ def test_sigkill_leaves_the_previous_result_the_new_one_or_nothing(tmp_path, pre
     assert seen.count("previous") >= 1  # killed before the swap at least once
 
 
+@pytest.mark.slow
 def test_sigterm_and_ctrl_c_save_an_interrupted_result(tmp_path):
     """SIGTERM (exit 143) and SIGINT (130) stop the run at the next step; the samples so far are
     saved, marked "interrupted" in the manifest and the summary."""

@@ -177,6 +177,7 @@ def mutated_scenarios(draw):
     return doc
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(doc=mutated_scenarios())
 def test_any_toml_gives_a_scenario_or_an_error_naming_a_key(tmp_path, doc):

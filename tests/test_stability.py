@@ -335,6 +335,7 @@ def states(draw, model):
     return q, v, a, nn
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data())
 def test_paths_agree_at_random_states(robot, data):
@@ -369,6 +370,7 @@ def paper_run():
     return simulate(swmr.Scenario.paper())  # 8 s, 801 samples, ~1.2 s
 
 
+@pytest.mark.slow
 def test_paths_agree_along_the_paper_manoeuvre(robot, paper_run):
     """Every sample of the paper manoeuvre (8 s: the arms' quintic swing, the waves), heading moment
     from drive_Nn: paths (a) and (b) agree to 1e-9 relative."""

@@ -175,6 +175,7 @@ def _paper_samples(robot, res, dyn, every=1):
         yield k, contact, ev
 
 
+@pytest.mark.slow
 def test_recorded_columns_along_the_paper_manoeuvre_equal_the_reference(paper_robot_here):
     """Every recorded sample of the paper manoeuvre (801, as simulate's recorder makes them: the
     ground points below the wheel centres, the heading moment Nn): the table's stab_ columns equal

@@ -128,6 +128,7 @@ def test_a_tipping_run_round_trips_with_its_undefined_samples(tipover, tmp_path)
     assert section["stab_margin"]["min"] < 0.02 and section["stab_margin"]["edge"] == "BR-FR"
 
 
+@pytest.mark.slow
 def test_streamed_tipover_files_equal_the_api_save(tipover, tmp_path, monkeypatch):
     """swmr simulate (streamed, blocks crossing the undefined samples) writes the same table bytes and
     summary as the API's save of the same run; it shows the minima and the undefined stretch."""

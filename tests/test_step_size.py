@@ -202,6 +202,7 @@ def test_the_local_error_estimate_against_the_actual_local_error(paper_robot, h)
         assert local["local_attitude_rad"] == pytest.approx(np.linalg.norm(actual[3:6]), rel=0.05)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ["python", "compiled"])
 def test_the_run_reports_its_error_unchanged_results_and_a_bound_that_holds(paper_robot, monkeypatch, engine):
     """The paper run (4 s, 5 ms) reports ``info["error_estimate"]``; its results are bit-identical
@@ -236,6 +237,7 @@ def test_step_candidates_divide_the_output_step_and_are_admitted():
     assert all(abs(sc.output_dt / c - round(sc.output_dt / c)) < 1e-9 for c in cands)
 
 
+@pytest.mark.slow
 def test_choose_step_takes_the_largest_candidate_that_meets_rtol(paper_robot):
     """rtol 1e-10 on the paper's first 4 s: 5 ms misses (3.2e-9 m > 6e-10 m: 1e-10 x the base's 6 m),
     the dt^5 prediction jumps to 2.5 ms, which meets it; 3.33 ms, the candidate between, does not

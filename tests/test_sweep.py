@@ -55,6 +55,7 @@ def reference(tmp_path_factory):
     return df
 
 
+@pytest.mark.slow
 def test_run_ids_are_the_hash_of_the_resolved_scenario_document(reference):
     """Each row's run_id is the SHA-256 (first 16 hex) of the paper's TOML document with the spec's
     overrides and the row's parameters written in by hand, as canonical JSON."""
@@ -102,6 +103,7 @@ def test_arm_posture_and_terrain_paths():
         sweep.set_path(paper, "arms[0].positions_deg[1][3]", 1.0)
 
 
+@pytest.mark.slow
 def test_sigkilled_sweep_resumes_to_the_uninterrupted_rows(reference, tmp_path):
     """Resumption: the CLI sweep (2 worker processes, each run held 0.1 s by the test hook) is
     SIGKILLed with its workers at a random number of rows, a half-written row file is left behind,
@@ -137,6 +139,7 @@ def test_sigkilled_sweep_resumes_to_the_uninterrupted_rows(reference, tmp_path):
     _same_rows(sweep.load_dataset(out), reference)
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_rows_of_the_local_default(reference, tmp_path):
     """Dask: the same 40 runs through a distributed.LocalCluster of 2 worker processes started
     here (``scheduler=`` its address) give the rows of the local default."""
@@ -150,6 +153,7 @@ def test_dask_local_cluster_gives_the_rows_of_the_local_default(reference, tmp_p
     ("not-an-address", "ValueError"),
     ("tcp://127.0.0.1:1", "could be reached within 2 s"),  # port 1: nothing listens there
 ])
+@pytest.mark.slow
 def test_a_bad_scheduler_address_is_refused_by_name(tmp_path, monkeypatch, address, words):
     """A scheduler address that is no address, or one where no scheduler answers (the connect
     timeout shortened to 2 s here), is a ParameterError naming it, and no dataset folder is made."""
@@ -162,6 +166,7 @@ def test_a_bad_scheduler_address_is_refused_by_name(tmp_path, monkeypatch, addre
     assert not (tmp_path / "ds").exists()
 
 
+@pytest.mark.slow
 def test_workers_start_a_local_cluster(tmp_path):
     """``--workers 2`` starts its own LocalCluster; its rows are those of the local processes."""
     pytest.importorskip("distributed")
@@ -172,6 +177,7 @@ def test_workers_start_a_local_cluster(tmp_path):
     _same_rows(sweep.load_dataset(tmp_path / "a"), sweep.run(spec, out=tmp_path / "b", processes=2))
 
 
+@pytest.mark.slow
 def test_failed_runs_are_rows_and_the_others_complete(tmp_path, monkeypatch):
     """Failures: a negative stiffness (refused by the parameters), a stiffness whose bump stops the
     step check refuses at dt = 5 ms, a gravity that pushes the wheels into the ground at once
@@ -360,6 +366,7 @@ def test_spec_errors_name_the_key(tmp_path, text, field, words):
     assert not (tmp_path / "ds").exists()
 
 
+@pytest.mark.slow
 def test_bad_base_and_another_spec_in_the_dataset(tmp_path):
     """A base override the scenario refuses, a base scenario that is missing and a dataset of
     another spec are refused by name; the CLI says so in one line."""
@@ -467,6 +474,7 @@ def test_the_spec_point_is_where_the_comfort_metrics_are_taken(tmp_path):
             sweep.Spec.load(tmp_path / "spec.toml")
 
 
+@pytest.mark.slow
 def test_sweep_report_calls_the_report(tmp_path):
     """``swmr sweep report DATASET`` writes the report of swmr.sweep_report beside the dataset."""
     pytest.importorskip("swmr.sweep_report")
@@ -503,6 +511,7 @@ def test_a_spec_given_as_a_dict_resumes_on_its_dataset(tmp_path):
     assert (again.status == "ok").all()
 
 
+@pytest.mark.slow
 def test_a_sweep_whose_parent_alone_is_killed_resumes(tmp_path):
     """Only the sweep's own process SIGKILLed (not its process group, as a job manager or the OOM
     killer may do): its worker processes exit by themselves (none is left a few seconds later, so

@@ -185,6 +185,7 @@ def test_heatmap_bins_many_numeric_values():
 # ---------------------------------------------------------------------------------------- report
 
 
+@pytest.mark.slow
 def test_report_from_dataset_directory(tmp_path):
     """report.md from the directory: the status counts, the metric statistics over the ok runs, the
     heat map values and the Pareto table, and a link to each figure, which exists beside it."""
@@ -212,6 +213,7 @@ def test_report_from_dataset_directory(tmp_path):
 PARETO3 = (("aw_z", "min"), ("dlc_rms", "min"), ("min_stability_margin", "max"))
 
 
+@pytest.mark.slow
 def test_report_defaults_and_dataframe_input(tmp_path):
     """No heatmap/pareto given: the margin over the first two parameters in the spec's order, the
     Pareto front of the default metrics present; a DataFrame gives the same report as its directory."""

@@ -95,6 +95,7 @@ def rest_com_height(robot) -> float:
     return float(pin.centerOfMass(robot.model, robot.model.createData(), q)[2])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("which", ["roll", "pitch"])
 def test_every_measure_reaches_zero_where_the_uphill_tires_unload(which, roll, pitch):
     """Each measure (stab_fa, stab_mhs, stab_margin) reaches 0 within 0.2 deg of the tilt at which
@@ -141,6 +142,7 @@ def test_tilt_lies_below_the_rigid_estimate_as_the_compliance_explains(which, ha
     assert abs(body[-1]) == pytest.approx(phi, abs=0.01)  # [deg] same budget as the tilt
 
 
+@pytest.mark.slow
 def test_stiff_suspension_and_tires_tip_near_the_rigid_estimate():
     """With suspension and tires 100 times stiffer the robot is nearly rigid: the onset moves to
     within 0.03 deg below atan(half track / h) (the compliance drop scales with the compliance:
@@ -181,6 +183,7 @@ def test_bad_inputs_are_refused_naming_the_field():
         assert err.value.field == field, kwargs
 
 
+@pytest.mark.slow
 def test_cli_writes_the_table_and_the_figure_and_prints_the_angles(tmp_path, roll):
     """`swmr stability tilt --out DIR` writes tilt-roll.csv (the same table as the API), .png and
     .json, and prints every angle; a bad --direction or --arm-pose is a usage error (exit 2)."""
@@ -205,6 +208,7 @@ def test_cli_writes_the_table_and_the_figure_and_prints_the_angles(tmp_path, rol
     assert not (tmp_path / "bad").exists()  # refused before anything is written
 
 
+@pytest.mark.slow
 def test_arms_swung_downhill_bring_the_onset_forward(tmp_path, paper_robot, roll):
     """Both arms swung to the right (waist -90 deg, over the downhill side) move the CM towards the
     downhill edge: the edge distance is the CM's (from static_equilibrium's rest, its own
@@ -243,6 +247,7 @@ def test_arms_swung_downhill_bring_the_onset_forward(tmp_path, paper_robot, roll
     assert summary["tire_zero_deg"] == pytest.approx(res.tire_zero_deg, abs=1e-9)  # deg -> rad of the CLI
 
 
+@pytest.mark.slow
 def test_diagonal_tilt_stands_on_three_wheels_before_it_tips(paper_robot):
     """Downhill towards the front-right corner (azimuth -45 deg): the far corner BL lifts first
     (its tire force 0 from then on, the three others loaded), the robot stands on three wheels,

@@ -175,6 +175,7 @@ def test_continuous_through_zero_speed(kappa, tana, Fz, Vx, Vsx, Vsy, dk, dt):
     assert np.linalg.norm(g - f) <= 3 * slope * math.hypot(dk, dt) + 1e-9 * Fz  # 1e-9 Fz: rounding of ~Fz terms
 
 
+@pytest.mark.slow
 def test_stopping_and_starting_are_regular():
     """A locked wheel (Vsx = Vx) sliding to rest and then pushed backwards, integrated with
     small explicit steps through Vx = 0: kappa stays finite, every step is bounded by

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from swmr import limits, standard_maneuvers
 from swmr.result import Result, contract_columns, tire_columns
@@ -45,6 +46,7 @@ def test_the_memory_estimate_counts_the_tire_columns():
     assert len(tire_columns()) == TIRE_BLOCK
 
 
+@pytest.mark.slow
 def test_model_b_refuses_tire_traction_and_verify_sim_runs_a_and_c(tmp_path):
     """The paper's analytical model (B) has the course keeper only: a tire scenario is refused
     naming robot.traction, and the three-model verification compares A with C alone."""

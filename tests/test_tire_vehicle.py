@@ -87,6 +87,7 @@ def _hand_model(run):
     return {"m_f": m_f, "m_r": m_r, "C_af": C_af, "C_ar": C_ar, "K": m_f / C_af - m_r / C_ar, "scale": m_f / C_af}
 
 
+@pytest.mark.slow
 def test_bicycle_runs_are_linear_and_the_axle_loads_carry_the_robot(circle_runs):
     """The premises of the linear model: a_y = V r below 0.1 g on every run, and the static axle
     loads sum to m g (1e-6 relative: the static equilibrium is solved to 1e-9 m/s^2)."""

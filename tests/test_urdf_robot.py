@@ -134,6 +134,7 @@ def test_the_ur5_panda_scenario_file_loads_and_runs(tmp_path):
     assert Path(mine.robot.arms[0].urdf) == (tmp_path / "arms" / "mine.urdf").resolve()
 
 
+@pytest.mark.slow
 def test_urdf_arms_torque_driven_and_verified_against_mujoco(tmp_path):
     """The UR5 + Panda scenario, torque-driven (computed torque through ABA) for 1 s, completes; and the
     three-model verification (A and C: model B has swmr's own arms only) agrees over 1 s, the arms'
@@ -154,6 +155,7 @@ def test_urdf_arms_torque_driven_and_verified_against_mujoco(tmp_path):
 TIAGO = ROBOTS / "tiago_description/robots/tiago.urdf"
 
 
+@pytest.mark.slow
 def test_tiago_whole_robot_from_its_urdf_drives_the_paper_manoeuvre():
     """scenarios/tiago.toml: Tiago's base and arm from its one URDF (wheels and suspension from the
     TOML). The base and the arm carry every link of the file once (masses sum to Pinocchio's on the

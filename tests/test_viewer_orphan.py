@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # the whole file: browser or subprocess tests (pytest -m 'not slow' skips it)
+
 try:
     import psutil
 except ImportError:  # read /proc instead (Linux)

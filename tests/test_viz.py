@@ -218,6 +218,7 @@ def test_heightmap_from_result_is_exact_under_the_wheels(paper_robot, scenario, 
     assert float(result.df["terrain_FR"].max()) > 0.01  # the run does reach the rise
 
 
+@pytest.mark.slow
 def test_server_listens_on_loopback_only(paper_robot, scenario, result):
     """SERVER mode: the meshcat server's web and ZeroMQ sockets listen on 127.0.0.1 and nowhere
     else (read from /proc/net/tcp*); show and play run without any browser; close ends the server."""
@@ -270,6 +271,7 @@ def test_swmr_view_writes_the_page(result, tmp_path):
     assert "rebuilt from the recorded terrain_<W> columns" in out.output
 
 
+@pytest.mark.slow
 def test_swmr_view_plays_on_localhost(result, tmp_path):
     """`swmr view DIR --no-wait --once` serves on 127.0.0.1, prints the URL, plays and exits."""
     from swmr.cli import main
