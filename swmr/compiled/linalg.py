@@ -50,3 +50,16 @@ def free_accelerations(M, nle, tau, a, rhs, L, free, pres):
     for r in range(n_f):
         a[free[r]] = rhs[r]
     return -1
+
+
+@numba.njit(cache=True)
+def prescribed_torques(M, nle, tau, a, pres, taup):
+    """The prescribed joints' torques ``tau_p = nle_p + M_p. a - tau_p`` into ``taup`` (in ``pres``
+    order), with ``tau`` the generalized forces already acting on them (``J^T f`` of the ground on a
+    steer joint; 0 on the paper's arms): ``RobotDynamics._hybrid``'s ``b_p + M_pf a_f``."""
+    for c in range(pres.size):
+        i = pres[c]
+        x = nle[i]
+        for k in range(a.size):
+            x += M[i, k] * a[k]
+        taup[c] = x - tau[i]

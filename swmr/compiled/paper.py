@@ -26,7 +26,7 @@ import math
 import numba
 
 from swmr.compiled.lie import tangent_series
-from swmr.compiled.linalg import free_accelerations
+from swmr.compiled.linalg import free_accelerations, prescribed_torques
 from swmr.compiled.reference import course_keeper, quintic, speed_reference
 from swmr.compiled.terrain import friction_at, height_slope
 from swmr.simulate import RUNAWAY_SPEED
@@ -234,15 +234,8 @@ def _solve(M, nle, W, ip, out, torques):
     if pivot >= 0:
         out[OUT_BAD] = pivot
         return NOT_POSITIVE
-    if not torques:
-        return OK
-    taup = W[TAUP]
-    for c in range(n_p):
-        i = pres[c]
-        x = nle[i]
-        for k in range(W.shape[1]):
-            x += M[i, k] * a[k]
-        taup[c] = x
+    if torques:  # tau is 0 on the arms (no ground force reaches them): subtracting it is exact
+        prescribed_torques(M, nle, tau, a, pres, W[TAUP])
     return OK
 
 

@@ -34,7 +34,7 @@ import pinocchio as pin
 from swmr import validate
 from swmr.compiled import tire as T
 from swmr.compiled.lie import tangent_series
-from swmr.compiled.linalg import free_accelerations
+from swmr.compiled.linalg import free_accelerations, prescribed_torques
 from swmr.compiled.reference import pack_trajectories, quintic, speed_reference
 from swmr.compiled.terrain import pack_terrain
 from swmr.compiled.warm import warm_up
@@ -109,13 +109,7 @@ def _solve(M, nle, W, ti, out, torques):
         out[OUT_BAD] = pivot
         return NOT_POSITIVE
     if torques:
-        taup = W[TAUP]
-        for c in range(n_p):
-            i = pres[c]
-            x = nle[i]
-            for k in range(W.shape[1]):
-                x += M[i, k] * a[k]
-            taup[c] = x - tau[i]
+        prescribed_torques(M, nle, tau, a, pres, W[TAUP])
     return OK
 
 
