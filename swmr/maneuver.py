@@ -216,6 +216,10 @@ class Scenario:
         prescribed_arms: True: arm joint motion is imposed exactly, torques come
             out (hybrid dynamics). False: arms are torque-driven by a computed-
             torque law that tracks the same trajectories.
+        base_points: Named points fixed to the base (e.g. a seat or a sensor): name -> its
+            position ``(x, y, z)`` in the base frame from the base CM, [m]. Each adds the columns
+            ``<name>_ax, <name>_ay, <name>_az``, its acceleration in the world [m/s^2]; a name
+            must be an identifier whose columns clash with no other column of the table.
     """
 
     name: str = "custom"
@@ -226,6 +230,7 @@ class Scenario:
     dt: float = 5e-3
     output_dt: float = 1e-2
     prescribed_arms: bool = True
+    base_points: dict[str, tuple[float, float, float]] = field(default_factory=dict)
 
     def __post_init__(self):
         _check_name(self.name)
@@ -235,6 +240,7 @@ class Scenario:
         if not isinstance(self.terrain, Terrain):
             raise ParameterError("terrain", self.terrain, "must be a terrain (swmr.terrain.Terrain)")
         object.__setattr__(self, "prescribed_arms", validate.boolean("prescribed_arms", self.prescribed_arms))
+        object.__setattr__(self, "base_points", _checked_base_points(self.base_points, self.robot))
         for name in ("duration", "dt", "output_dt"):
             value = validate.number(name, getattr(self, name), "[s]")
             if not (math.isfinite(value) and value > 0):
@@ -300,6 +306,29 @@ def _check_name(name) -> None:
     )
     if problem is not None:
         raise ParameterError("name", name, problem + ": the name is used as one folder under results/")
+
+
+def _checked_base_points(points, robot: RobotParams) -> dict[str, tuple[float, float, float]]:
+    """``points`` as a new dict name -> 3 floats [m], refused unless each name is an identifier
+    whose columns ``<name>_ax/_ay/_az`` clash with no column of ``robot``'s table and each
+    position is 3 finite numbers."""
+    from swmr.result import contract_columns  # the table's columns (swmr.result imports this module's users)
+
+    if not isinstance(points, dict):
+        raise ParameterError("base_points", points, "must be a dict: name -> (x, y, z) in the base frame [m]")
+    taken = contract_columns(robot.arm_names, [a.n_joints for a in robot.arms], robot.traction)
+    out = {}
+    for name, position in points.items():
+        where = f"base_points.{name}"
+        if not isinstance(name, str) or not name.isidentifier():
+            raise ParameterError("base_points", name, "has a name that is not an identifier (letters, digits, _)")
+        clash = [c for c in (f"{name}_ax", f"{name}_ay", f"{name}_az") if c in taken]
+        if clash:
+            raise ParameterError(where, name, f"names the column {clash[0]}, which the table already has")
+        if isinstance(position, (str, bytes)) or not hasattr(position, "__len__") or len(position) != 3:
+            raise ParameterError(where, position, "must be 3 numbers (x, y, z) in the base frame [m]")
+        out[name] = tuple(validate.finite(f"{where}[{i}]", x, "[m]") for i, x in enumerate(position))
+    return out
 
 
 def _check_step_count(sc: "Scenario") -> None:

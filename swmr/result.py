@@ -69,8 +69,10 @@ def tire_columns() -> dict[str, str]:
     return cols
 
 
-def contract_columns(arm_names=("armR", "armL"), n_joints=(3, 3), traction: str = "paper") -> dict[str, str]:
-    """Column name -> unit and meaning, for a robot with these arms.
+def contract_columns(arm_names=("armR", "armL"), n_joints=(3, 3), traction: str = "paper",
+                     base_points=()) -> dict[str, str]:
+    """Column name -> unit and meaning, for a robot with these arms (and the named base points
+    ``base_points`` of :attr:`swmr.maneuver.Scenario.base_points`: their names, or the dict).
 
     Every column holds float64 numbers, but ``stab_edge`` (strings: an edge ``"BR-FR"``, or ``""``)
     and ``wheels_in_contact`` (int64). The stability columns (``STABILITY_COLUMNS`` of
@@ -105,6 +107,45 @@ def contract_columns(arm_names=("armR", "armL"), n_joints=(3, 3), traction: str 
     cols.update(STABILITY_COLUMNS)
     if traction == "tire":
         cols.update(tire_columns())
+    cols.update(channel_columns(arm_names, traction, base_points))  # last: the older columns keep their places
+    return cols
+
+
+def channel_columns(arm_names=("armR", "armL"), traction: str = "paper", base_points=()) -> dict[str, str]:
+    """Column name -> unit and meaning of the derived channels (issue 15): suspension travel and
+    rate, tire deflection, contact flag and (paper traction) contact point per wheel; the base's
+    acceleration, angular velocity and angular acceleration; each arm's tip pose; each named base
+    point's acceleration. A part of :func:`contract_columns`, in the order the table has them.
+
+    With tire traction the contact point columns ``contact_x_W``.. are those of
+    :func:`tire_columns` (the real contact point) and are not repeated here.
+    """
+    cols = {}
+    for w in WHEEL_NAMES:
+        cols[f"susp_travel_{w}"] = "[m] suspension travel s, along the base z axis, positive up (compression), 0 at the design position"
+        cols[f"susp_rate_{w}"] = "[m/s] ds/dt"
+        cols[f"tire_deflection_{w}"] = ("[m] tire compression of the force law (paper: ground + radius - wheel-centre height; "
+                                        "tire: the disc's depth below the terrain plane), 0 in the air (never negative)")
+        cols[f"contact_{w}"] = "[-] 1.0 when the tire force is > 0 (the wheel touches), else 0.0"
+    if traction != "tire":
+        for w in WHEEL_NAMES:
+            cols[f"contact_x_{w}"] = "[m] contact point (the ground point under the wheel centre, where the ground and drive forces act), world x"
+            cols[f"contact_y_{w}"] = "[m] contact point, world y"
+            cols[f"contact_z_{w}"] = "[m] contact point, world z (the ground height under the wheel centre)"
+    for c in "xyz":
+        cols[f"base_a{c}"] = "[m/s^2] base CM acceleration, world"
+    for c in "xyz":
+        cols[f"base_w{c}"] = "[rad/s] base angular velocity, world"
+    for c in "xyz":
+        cols[f"base_alpha{c}"] = "[rad/s^2] base angular acceleration, world"
+    for arm in arm_names:
+        for c in "xyz":
+            cols[f"{arm}_tip_{c}"] = "[m] arm tip (frame <arm>_tip) position, world"
+        for c in ("roll", "pitch", "yaw"):
+            cols[f"{arm}_tip_{c}"] = "[rad] arm tip orientation in the world, R = Rx(roll) Ry(pitch) Rz(yaw)"
+    for name in base_points:
+        for c in "xyz":
+            cols[f"{name}_a{c}"] = f"[m/s^2] acceleration of the base point {name}, world"
     return cols
 
 
@@ -357,6 +398,11 @@ def _read_table(path: Path, source, n: int, params: RobotParams, lenient: bool) 
     expected = contract_columns(params.arm_names, [a.n_joints for a in params.arms], params.traction)
     missing = [c for c in expected if c not in df.columns]
     if missing:
+        channels = channel_columns(params.arm_names, params.traction)
+        if all(c in channels for c in missing):
+            raise ResultFileError(path, f"lacks the column(s) {missing[:5]} of the data contract: it was written by "
+                                  "an swmr before these channels (susp_travel_W, contact_W, base_ax, <arm>_tip_x, ...); "
+                                  "run the scenario again to get them")
         raise ResultFileError(path, f"lacks the column(s) {missing[:5]} of the data contract")
     df = _typed_columns(path, df)
     numbers = [c for c in df.columns if c not in TEXT_COLUMNS and c not in INT_COLUMNS and c not in STABILITY_MEASURES]

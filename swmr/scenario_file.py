@@ -39,7 +39,7 @@ from swmr.terrain import Bump, Flat, Heightmap, PaperTerrain, TrackProfile
 
 _TOP = {
     "name", "duration_s", "dt_s", "output_dt_s", "prescribed_arms", "robot", "terrain", "speed", "keeper", "arms",
-    "maneuver",
+    "maneuver", "base_points",
 }
 
 _TERRAIN = {
@@ -525,12 +525,28 @@ def load_terrain(path: str | Path):
     return _terrain(doc, data.get("terrain", {"kind": "paper"}), path.parent, "flat" if standard else "paper")
 
 
+def _base_points(doc: _Doc, data: dict) -> dict[str, tuple[float, float, float]]:
+    """The ``[base_points]`` table: name = [x, y, z], a point fixed to the base, in the base frame
+    from the base CM [m] (:attr:`swmr.maneuver.Scenario.base_points`; the names are checked there)."""
+    table = data.get("base_points", {})
+    if not isinstance(table, dict):
+        raise doc.error("base_points", table, "must be a table: name = [x, y, z] in the base frame [m]")
+    points = {}
+    for name, value in table.items():
+        if not isinstance(value, list) or len(value) != 3 or not all(_is_number(x) for x in value):
+            raise doc.error(f"base_points.{name}", value, "must be an array of 3 finite numbers [x, y, z] in the "
+                            "base frame, from the base CM [m]")
+        points[name] = tuple(float(x) for x in value)
+    return points
+
+
 def schema_keys() -> dict[str, Any]:
     """The keys a scenario file's tables allow (a fresh copy: changing it changes no loader).
 
     Returns:
         ``{"top": {key}, "terrain": {kind: {key}}, "track": {key}, "maneuver": {kind: {key}}}``:
-        the top-level keys, the ``[terrain]`` keys of each ``kind``, those of its ``left`` /
+        the top-level keys (``base_points`` is a table of the user's names, ``name = [x, y, z]`` [m]
+        in the base frame), the ``[terrain]`` keys of each ``kind``, those of its ``left`` /
         ``right`` tracks (kind ``paper``), and the ``[maneuver]`` keys of each ``kind`` (without
         ``kind`` itself; ``straight`` has none: its manoeuvre is in ``[speed]``, ``[keeper]``, ``[arms]``).
     """
@@ -584,6 +600,7 @@ def scenario_from_document(data: dict, path: str | Path, text: str = "") -> Scen
 
     arms, arm_keys = _arms(doc, data.get("arms", []), robot)
     prescribed = _boolean(doc, data, "prescribed_arms", "", True)
+    base_points = _base_points(doc, data)
     name = data.get("name", path.stem)
     if not isinstance(name, str):
         raise doc.error("name", name, "must be a string")
@@ -602,6 +619,7 @@ def scenario_from_document(data: dict, path: str | Path, text: str = "") -> Scen
         dt=times["dt_s"],
         output_dt=times["output_dt_s"],
         prescribed_arms=prescribed,
+        base_points=base_points,
     ), keys)
 
 
@@ -647,6 +665,7 @@ def _standard(doc: _Doc, data: dict, kind: str, path: Path) -> Scenario:
     terrain = _terrain(doc, data["terrain"], path.parent, "flat") if "terrain" in data else None
     arms, arm_keys = _arms(doc, data.get("arms", []), robot)
     prescribed = _boolean(doc, data, "prescribed_arms", "", True)
+    base_points = _base_points(doc, data)
     name = data.get("name", path.stem)
     if not isinstance(name, str):
         raise doc.error("name", name, "must be a string")
@@ -666,7 +685,7 @@ def _standard(doc: _Doc, data: dict, kind: str, path: Path) -> Scenario:
         sc = standard_maneuvers.BUILDERS[kind](
             **args, robot=robot, mu=mu, arms=arms, duration=duration, dt=times["dt_s"], output_dt=times["output_dt_s"],
         )
-        changes: dict[str, Any] = {"name": name, "prescribed_arms": prescribed}
+        changes: dict[str, Any] = {"name": name, "prescribed_arms": prescribed, "base_points": base_points}
         if terrain is not None:
             changes["terrain"] = terrain
         return sc.replace(**changes)
@@ -676,7 +695,7 @@ def _standard(doc: _Doc, data: dict, kind: str, path: Path) -> Scenario:
     except ParameterError as err:
         field = where.get(err.field)
         if field is None:
-            field = err.field if err.field.startswith(("robot", "maneuver", "name", "terrain")) else f"maneuver.{err.field}"
+            field = err.field if err.field.startswith(("robot", "maneuver", "name", "terrain", "base_points")) else f"maneuver.{err.field}"
         key = field.split(".", 1)[-1]
         value = table[key] if key in _DEGREES and key in table else err.value  # in the file's unit
         raise doc.error(field, value, err.requirement) from None

@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 import pinocchio as pin
 
+from swmr.channels import WHEEL_BLOCK, channel_values, wheel_values
 from swmr.checks import PlausibilityMonitor
 from swmr.dynamics import Evaluation, RobotDynamics
 from swmr.equilibrium import static_equilibrium
@@ -255,6 +256,8 @@ class _Recorder:
         self.samples.append(np.concatenate((
             [t], q, v, ev.a, ev.wheel_centre[:, 2], ev.ground, ev.suspension, ev.tire, ev.tau_arm,
             *(wrenches[name] for name, _ in self.arms), ev.drive, self._stability(q, v, ev),
+            wheel_values(ev.wheel_centre, ev.ground, self.dyn.radius,
+                         ev.tires.penetration if ev.tires is not None else None),
             *((self._tire_block(t, q, v, ev),) if ev.tires is not None else ()),
         )))
         if self.sink is not None and len(self.samples) >= SINK_BLOCK:
@@ -289,12 +292,13 @@ class _Recorder:
         model = self.dyn.model
         nq, nv, n_tau = model.nq, model.nv, sum(n for _, n in self.arms)
         extra = TIRE_BLOCK if self.dyn.tire_traction else 0
-        width = 1 + nq + 2 * nv + 16 + n_tau + 6 * len(self.arms) + 3 + 5 + extra
+        width = 1 + nq + 2 * nv + 16 + n_tau + 6 * len(self.arms) + 3 + 5 + WHEEL_BLOCK + extra
         data = np.array(self.samples).reshape(-1, width)
-        cut = np.cumsum([1, nq, nv, nv, 4, 4, 4, 4, n_tau, 6 * len(self.arms), 3, 5])
-        t, q, v, a, wheel_z, ground, susp, tire, tau, wrench, drive, stab, tires = np.split(data, cut, axis=1)
+        cut = np.cumsum([1, nq, nv, nv, 4, 4, 4, 4, n_tau, 6 * len(self.arms), 3, 5, WHEEL_BLOCK])
+        t, q, v, a, wheel_z, ground, susp, tire, tau, wrench, drive, stab, wheels, tires = np.split(data, cut, axis=1)
         df = contract_table(self.dyn.robot, t[:, 0], q, v, wheel_z, ground, susp, tire, tau, wrench, drive, stab,
-                            tires=tires if extra else None)
+                            tires=tires if extra else None, a=a, wheels=wheels,
+                            base_points=self.dyn.scenario.base_points)
         return t[:, 0], q, v, a, df
 
     def flush(self) -> None:
@@ -367,7 +371,8 @@ TIRE_BLOCK = 13 * 4 + 2
 """Values per sample of the tire-traction columns (:data:`swmr.result.TIRE_COLUMNS`)."""
 
 
-def contract_table(robot, t, q, v, wheel_z, ground, susp, tire, tau, wrench, drive, stab, tires=None) -> pd.DataFrame:
+def contract_table(robot, t, q, v, wheel_z, ground, susp, tire, tau, wrench, drive, stab, tires=None, *,
+                   a, wheels, base_points=None) -> pd.DataFrame:
     """The data-contract table from per-sample arrays (one row per sample).
 
     Args:
@@ -384,6 +389,12 @@ def contract_table(robot, t, q, v, wheel_z, ground, susp, tire, tau, wrench, dri
         tires: With tire traction, ``(n, TIRE_BLOCK)``: per wheel (4 each, order FR, FL, BR, BL) wheel
             speed, slip ratio, slip angle, long/lat/normal force, world Fx/Fy/Fz, contact x/y/z, steer
             angle; then the path's lateral and heading errors (:func:`swmr.result.tire_columns`).
+        a: ``(n, nv)`` Pinocchio's accelerations.
+        wheels: ``(n, WHEEL_BLOCK)`` per wheel the tire deflection [m], the wheel-centre x and y [m]
+            (:func:`swmr.channels.wheel_values`).
+        base_points: Name -> position in the base frame [m] (:attr:`swmr.maneuver.Scenario.base_points`).
+
+    The derived channels (:func:`swmr.result.channel_columns`, :mod:`swmr.channels`) come last.
     """
     quat = q[:, 3:7]
     R = np.array([base_rotation(np.concatenate(([0, 0, 0], qq))) for qq in quat]).reshape(-1, 3, 3)
@@ -416,6 +427,7 @@ def contract_table(robot, t, q, v, wheel_z, ground, susp, tire, tau, wrench, dri
     if tires is not None:
         for k, name in enumerate(tire_columns()):
             cols[name] = tires[:, k]
+    cols.update(channel_values(robot, R, q, v, a, wheels, ground, tire, tires is not None, base_points or {}))
     df = pd.DataFrame(cols)
     df.insert(df.columns.get_loc("wheels_in_contact"), "stab_edge", decode_text("stab_edge", stab[:, 3]))
     return df

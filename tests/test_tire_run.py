@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from swmr import limits, standard_maneuvers
+from swmr.channels import WHEEL_BLOCK
 from swmr.result import Result, contract_columns, tire_columns
 from swmr.simulate import TIRE_BLOCK, simulate
 
@@ -36,12 +37,13 @@ def test_a_tire_run_writes_and_reads_back_every_contract_column(tmp_path):
 def test_the_memory_estimate_counts_the_tire_columns():
     """The floats one sample holds (swmr.limits.output_row_floats, which the scenario's memory
     check uses) equal what the simulation records for the tire robot: t, q, v, a, the per-wheel
-    block, torques, wrenches, keeper, stability and the TIRE_BLOCK tire values."""
+    block, torques, wrenches, keeper, stability, the WHEEL_BLOCK values of the derived channels
+    and the TIRE_BLOCK tire values."""
     sc = standard_maneuvers.brake(duration=0.05)
     result = simulate(sc)
     nq, nv = result.q.shape[1], result.v.shape[1]
     joints = sum(a.n_joints for a in sc.robot.arms)
-    recorded = 1 + nq + 2 * nv + 16 + joints + 6 * len(sc.robot.arms) + 3 + 5 + TIRE_BLOCK
+    recorded = 1 + nq + 2 * nv + 16 + joints + 6 * len(sc.robot.arms) + 3 + 5 + WHEEL_BLOCK + TIRE_BLOCK
     assert limits.output_row_floats(nq, nv, joints, len(sc.robot.arms), tire=True) == recorded
     assert len(tire_columns()) == TIRE_BLOCK
 
