@@ -23,7 +23,7 @@ from swmr.viz import (
     heightmap_from_result,
     terrain_strip,
 )
-from swmr.viz.scene import MARGIN_LEVELS, margin_level, margin_rgb, support_segments
+from swmr.viz.scene import GROUND_MARGIN, MARGIN_LEVELS, margin_level, margin_rgb, support_segments
 
 DURATION = 1.0  # [s] short runs: the viewer's behaviour does not depend on the length
 
@@ -54,8 +54,10 @@ def _track(anim_cmd: dict, path: str, prop: str) -> np.ndarray:
     raise KeyError(f"no track {prop} at {path}")
 
 
-def test_scene_holds_every_visual_and_both_tracks(paper_robot, scenario):
-    """show(q) puts every URDF visual of the robot and one ground strip per wheel track in the scene."""
+def test_scene_holds_every_visual_and_the_ground_under_the_whole_robot(paper_robot, scenario):
+    """show(q) puts every URDF visual of the robot in the scene, and one ground band that covers the
+    whole robot: across y, beyond the outer tire edges (1.7 + 0.2 m) and the base's sides (1.5 m) by
+    at least GROUND_MARGIN, and its vertices on the terrain."""
     viewer = Viewer(paper_robot, scenario.terrain)
     viewer.show(paper_robot.home_configuration((0.0, 0.0, 1.0)))
     objects = {c["path"] for c in _commands(viewer.html()) if c["type"] == "set_object"}
@@ -63,7 +65,21 @@ def test_scene_holds_every_visual_and_both_tracks(paper_robot, scenario):
              ("base_0", "wheel_FR_0", "wheel_FL_0", "wheel_BR_0", "wheel_BL_0",
               "armR_link1_0", "armR_link2_0", "armR_link3_0", "armL_link1_0", "armL_link2_0", "armL_link3_0")}
     assert names <= objects
-    assert {"/meshcat/terrain/track0", "/meshcat/terrain/track1"} <= objects
+    ground = next(c for c in _commands(viewer.html()) if c.get("path") == "/meshcat/terrain/ground")
+    v = _vertices(ground)
+    params = paper_robot.params
+    outer = max(abs(p[1]) + params.wheel.width / 2 for p in params.wheel.positions)
+    assert v[:, 1].min() <= -(outer + GROUND_MARGIN) and v[:, 1].max() >= outer + GROUND_MARGIN
+    assert v[:, 1].min() <= -(params.base.size[1] / 2 + GROUND_MARGIN)
+    np.testing.assert_allclose(v[:, 2], scenario.terrain.height(v[:, 0], v[:, 1]), atol=1e-6)  # float32 vertices
+    assert not any(p.startswith("/meshcat/terrain/track") for p in objects)
+
+
+def _vertices(set_object: dict) -> np.ndarray:
+    """The (n, 3) vertex positions [m] of a meshcat set_object command's geometry (float32 as sent)."""
+    ext = set_object["object"]["geometries"][0]["data"]["attributes"]["position"]["array"]
+    assert ext.type == 0x17  # meshcat's msgpack extension code of a Float32Array
+    return np.frombuffer(ext.data, dtype="<f4").astype(np.float64).reshape(-1, 3)
 
 
 def test_show_rejects_a_wrong_configuration(paper_robot):

@@ -1,8 +1,18 @@
-"""The meshcat scene kept in memory, and the self-contained HTML page that replays it.
+"""The meshcat scene kept in memory, the self-contained HTML page that replays it, and the timeline.
 
 meshcat's own ``static_html()`` replays a recorded animation *before* the
 objects it animates, so nothing moves; this page replays the commands in
 order, the animation last.
+
+The timeline (:func:`timeline_html`, in the offline page and in the live page of
+:class:`swmr.viz.server.MeshcatServer`) is a bar at the bottom of the page: a play/pause
+button, a scrubber (a range input, ``id="swmr-scrubber"``) and a readout
+(``id="swmr-time"``, e.g. ``t = 1.234 s``) of the simulated time of the frame shown. It
+drives meshcat's own animation player (``viewer.animator``: the same clock as the time
+slider in meshcat's controls panel) and reads how animation time maps to simulated
+time from two properties of the scene node :data:`CLOCK_PATH`: ``swmr_t0``, the
+simulated time of the first frame [s], and ``swmr_rate``, simulated seconds per second
+of animation [-] (the playback speed), both set by :meth:`swmr.viz.Viewer.animation`.
 """
 
 from __future__ import annotations
@@ -13,7 +23,11 @@ from pathlib import Path
 
 from swmr.errors import ViewerError
 
-class _SceneRecorder:
+CLOCK_PATH = "/swmr_clock"
+"""The scene node whose properties ``swmr_t0`` [s] and ``swmr_rate`` [-] map animation time to simulated time."""
+
+
+class SceneRecorder:
     """Stands in for meshcat's ``ViewerWindow``: keeps the scene in memory.
 
     Holds, per scene-tree path, the last object, its properties and transform,
@@ -81,6 +95,68 @@ class _SceneRecorder:
         raise ViewerError("no image offline: export the HTML and screenshot it in a browser")
 
 
+TIMELINE_STYLE = """
+#swmr-timeline { position: absolute; left: 8px; right: 8px; bottom: 8px; display: none; align-items: center;
+  gap: 8px; padding: 4px 8px; font: 13px sans-serif; color: #222; background: rgba(255, 255, 255, 0.8);
+  border-radius: 4px; }
+#swmr-scrubber { flex: 1; }
+#swmr-time { min-width: 9em; font-variant-numeric: tabular-nums; }
+"""
+
+TIMELINE_SCRIPT = """
+(function () {
+  var bar = document.getElementById("swmr-timeline");
+  var scrubber = document.getElementById("swmr-scrubber");
+  var readout = document.getElementById("swmr-time");
+  var button = document.getElementById("swmr-play");
+  function clock() {  // animation time -> simulated time, from the scene node CLOCK_PATH
+    var node = viewer.scene_tree.find(["swmr_clock"]).object;
+    var t0 = Number(node.swmr_t0), rate = Number(node.swmr_rate);
+    return {t0: isFinite(t0) ? t0 : 0.0, rate: rate > 0 ? rate : 1.0};
+  }
+  function simulated(tau) { var c = clock(); return c.t0 + c.rate * tau; }
+  function show() {
+    var a = viewer.animator, c = clock();
+    if (a.duration > 0) {
+      bar.style.display = "flex";
+      scrubber.min = c.t0;
+      scrubber.max = simulated(a.duration);
+      scrubber.step = "any";
+      if (document.activeElement !== scrubber || a.playing) scrubber.value = simulated(a.time);
+      readout.textContent = "t = " + simulated(a.time).toFixed(3) + " s";
+      button.textContent = a.playing ? "pause" : "play";
+    }
+  }
+  scrubber.addEventListener("input", function () {
+    var a = viewer.animator, c = clock();
+    var tau = Math.max(0.0, Math.min(a.duration, (Number(scrubber.value) - c.t0) / c.rate));
+    if (a.playing) a.pause();
+    a.seek(tau);
+    a.display_progress(tau);  // meshcat's own time slider follows
+    show();
+  });
+  button.addEventListener("click", function () {
+    var a = viewer.animator;
+    if (a.playing) a.pause(); else a.play();
+    show();
+  });
+  function tick() { show(); requestAnimationFrame(tick); }
+  requestAnimationFrame(tick);
+})();
+"""
+
+
+def timeline_html() -> str:
+    """The timeline bar (style, elements, script) to put before ``</body>`` of a page that defines
+    the meshcat viewer as the global ``viewer``: see the module's docstring."""
+    return (f"<style>{TIMELINE_STYLE}</style>\n"
+            '<div id="swmr-timeline"><button id="swmr-play" type="button">play</button>'
+            '<input id="swmr-scrubber" type="range" min="0" max="1" step="any" value="0" '
+            'aria-label="simulated time [s]">'
+            '<span id="swmr-time">t = 0.000 s</span></div>\n'
+            f"<script>{TIMELINE_SCRIPT}</script>\n")
+
+
 def _viewer_js() -> str:
     import meshcat.servers.zmqserver as zs
 
@@ -128,6 +204,7 @@ function swmrCommand(b64) {{
 }}
 {calls}
 </script>
+{timeline_html()}
 </body>
 </html>
 """

@@ -1,5 +1,6 @@
-"""What the viewer draws besides the robot: the terrain mesh, force-arrow scales and poses,
-and the ground rebuilt from a saved result."""
+"""What the viewer draws besides the robot: the ground meshes (a band under the whole robot, or a
+heightmap's own grid as a surface), force-arrow scales and poses, the arms' tip trails, and the
+ground rebuilt from a saved result."""
 
 from __future__ import annotations
 
@@ -11,9 +12,99 @@ import pinocchio as pin
 
 from swmr.errors import ParameterError
 from swmr.model import Robot, build_robot
-from swmr.terrain import Terrain
+from swmr.terrain import Heightmap, Terrain
 
 _GROUND_RGB = ((0.78, 0.76, 0.68), (0.62, 0.60, 0.53))  # stripes 1 m apart in x, to see the motion
+
+GROUND_MARGIN = 1.0
+"""[m] the ground band reaches this far beyond the robot's horizontal reach on each side."""
+MAX_SURFACE_VERTICES = 250_000
+"""A heightmap surface keeps every grid point up to this many vertices (about 9 MB of page); a denser
+grid is drawn on every k-th line along x and y (still on grid points)."""
+
+
+def ground_halfwidth(robot: Robot) -> float:
+    """Half the width [m] of the ground band under the robot: the robot's horizontal reach from the
+    base CM plus :data:`GROUND_MARGIN`, so that the band covers the whole robot at any heading.
+
+    The reach is the largest horizontal distance from the base CM of a base-box corner, a wheel's
+    outer edge (centre + half the tire width across) or any frame of the robot at home (the arms'
+    joints and tips).
+    """
+    params = robot.params
+    sx, sy, _ = params.base.size
+    reach = math.hypot(sx / 2.0, sy / 2.0)
+    half_tire = params.wheel.width / 2.0
+    for p in params.wheel.positions:
+        reach = max(reach, math.hypot(p[0], abs(p[1]) + half_tire))
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.home_configuration())
+    for placement in data.oMf:
+        reach = max(reach, float(np.hypot(*placement.translation[:2])))
+    return reach + GROUND_MARGIN
+
+
+def heightmap_surface(heightmap: Heightmap, x_range: tuple[float, float], y_range: tuple[float, float], *,
+                      max_vertices: int = MAX_SURFACE_VERTICES) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A heightmap's own grid as a triangle mesh over a rectangle: vertices at its grid points.
+
+    Every grid point with ``x`` in ``x_range`` and ``y`` in ``y_range`` [m] (and the grid lines just
+    outside them, so that the surface covers the whole rectangle where the grid does) is a vertex at
+    its height ``z[i, j]``; each grid cell is two triangles. Above ``max_vertices`` points, every k-th
+    grid line is kept (the same k along x and y, the last line always).
+
+    Returns:
+        ``(vertices (n, 3) [m] world, faces (m, 3) vertex indices, colours (n, 3) RGB in [0, 1])``,
+        coloured in 1 m stripes along x as :func:`terrain_strip`.
+
+    Raises:
+        ParameterError: When the rectangle does not overlap the grid.
+    """
+    (x0, x1), (y0, y1) = x_range, y_range
+    xs, ys = heightmap.x, heightmap.y
+    if not (x1 > x0 and y1 > y0) or x1 < xs[0] or x0 > xs[-1] or y1 < ys[0] or y0 > ys[-1]:
+        raise ParameterError("heightmap surface", (x_range, y_range),
+                             f"must be a rectangle overlapping the grid x in [{xs[0]}, {xs[-1]}], y in [{ys[0]}, {ys[-1]}]")
+
+    def lines(axis, lo, hi):
+        first = max(0, int(np.searchsorted(axis, lo, side="right")) - 1)
+        last = min(axis.size - 1, int(np.searchsorted(axis, hi, side="left")))
+        return first, last
+
+    (i0, i1), (j0, j1) = lines(xs, x0, x1), lines(ys, y0, y1)
+    n = (i1 - i0 + 1) * (j1 - j0 + 1)
+    step = max(1, int(math.ceil(math.sqrt(n / max_vertices))))
+    ii = np.unique(np.append(np.arange(i0, i1 + 1, step), i1))
+    jj = np.unique(np.append(np.arange(j0, j1 + 1, step), j1))
+    X, Y = np.meshgrid(xs[ii], ys[jj], indexing="ij")
+    Z = heightmap.z[np.ix_(ii, jj)]
+    vertices = np.stack([X, Y, Z], axis=-1).reshape(-1, 3)
+    faces = _grid_faces(ii.size, jj.size)
+    colors = np.asarray(_GROUND_RGB)[(np.floor(X) % 2).astype(int).reshape(-1)]
+    return vertices, faces, colors
+
+
+def _grid_faces(nx: int, ny: int) -> np.ndarray:
+    """Two triangles per cell of an ``nx`` by ``ny`` grid of vertices numbered ``i * ny + j``."""
+    i, j = np.meshgrid(np.arange(nx - 1), np.arange(ny - 1), indexing="ij")
+    a = (i * ny + j).ravel()
+    b, c, d = a + ny, a + ny + 1, a + 1
+    return np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+
+
+def tip_trail(robot: Robot, qs: np.ndarray, arm: str) -> np.ndarray:
+    """The world positions [m], shape ``(len(qs), 3)``, of an arm's tip frame (``<arm>_tip``, or a
+    URDF arm's tip link: :attr:`swmr.model.ArmRef.tip_frame_id`) at the configurations ``qs``
+    (forward kinematics of each row)."""
+    if arm not in robot.arms:
+        raise ParameterError("arm", arm, f"must be one of the robot's arms {list(robot.arms)}")
+    model, data = robot.model, robot.model.createData()
+    frame = robot.arms[arm].tip_frame_id
+    out = np.empty((len(qs), 3))
+    for k, q in enumerate(qs):
+        pin.framesForwardKinematics(model, data, q)
+        out[k] = data.oMf[frame].translation
+    return out
 
 
 def terrain_strip(terrain: Terrain, x_range: tuple[float, float], y_range: tuple[float, float], *,
@@ -39,11 +130,7 @@ def terrain_strip(terrain: Terrain, x_range: tuple[float, float], y_range: tuple
     X, Y = np.meshgrid(xs, ys, indexing="ij")
     Z = np.asarray(terrain.height(X, Y), dtype=float)
     vertices = np.stack([X, Y, Z], axis=-1).reshape(-1, 3)
-    nx = xs.size
-    i, j = np.meshgrid(np.arange(nx - 1), np.arange(ny - 1), indexing="ij")
-    a = (i * ny + j).ravel()
-    b, c, d = a + ny, a + ny + 1, a + 1
-    faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    faces = _grid_faces(xs.size, ny)
     stripe = (np.floor(X) % 2).astype(int).reshape(-1)
     colors = np.asarray(_GROUND_RGB)[stripe]
     return vertices, faces, colors
@@ -91,7 +178,7 @@ class ForceScales:
         )
 
 
-def _arrow_pose(origin: np.ndarray, vector: np.ndarray) -> tuple[np.ndarray, float]:
+def arrow_pose(origin: np.ndarray, vector: np.ndarray) -> tuple[np.ndarray, float]:
     """Placement (4 x 4, the y axis along ``vector``) and length [m] of an arrow."""
     length = float(np.linalg.norm(vector))
     T = np.eye(4)

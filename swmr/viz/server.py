@@ -1,4 +1,9 @@
-"""A meshcat server subprocess that listens on 127.0.0.1 only and dies with its parent."""
+"""A meshcat server subprocess that listens on 127.0.0.1 only and dies with its parent.
+
+Its page (``/static/``) is meshcat's own with swmr's timeline bar added (a scrubber and the
+simulated-time readout, :func:`swmr.viz.page.timeline_html`), and a browser that connects
+late (or reloads) gets the recorded animation after the objects it animates.
+"""
 
 from __future__ import annotations
 
@@ -12,6 +17,7 @@ import sys
 import time
 
 from swmr.errors import ViewerError
+from swmr.viz.page import timeline_html
 
 _SERVER_CODE = """
 import os, sys, threading
@@ -26,8 +32,33 @@ _listen = tornado.web.Application.listen
 def _listen_on_loopback(self, port, address=None, **kwargs):
     return _listen(self, port, address="127.0.0.1", **kwargs)
 tornado.web.Application.listen = _listen_on_loopback
-from meshcat.servers.zmqserver import ZMQWebSocketBridge
-bridge = ZMQWebSocketBridge(host="127.0.0.1")
+from meshcat.servers import zmqserver
+from meshcat.servers.tree import walk
+with open(os.path.join(zmqserver.VIEWER_ROOT, zmqserver.VIEWER_HTML), encoding="utf-8") as f:
+    _PAGE = f.read().replace("</body>", TIMELINE + "</body>", 1)
+class LivePage(tornado.web.RequestHandler):
+    def get(self):
+        self.set_header("Cache-Control", "no-store")
+        self.set_header("Content-Type", "text/html; charset=utf-8")
+        self.write(_PAGE)
+class Bridge(zmqserver.ZMQWebSocketBridge):
+    def make_app(self):  # meshcat's routes, with the page (with the timeline) first
+        return tornado.web.Application([
+            (r"/static/(?:" + zmqserver.VIEWER_HTML.replace(".", "[.]") + ")?", LivePage),
+            (r"/static/(.*)", zmqserver.StaticFileHandlerNoCache,
+             {"path": zmqserver.VIEWER_ROOT, "default_filename": zmqserver.VIEWER_HTML}),
+            (r"/", zmqserver.WebSocketHandler, {"bridge": self}),
+        ])
+    def send_scene(self, websocket):  # as meshcat's, but the animations after every object they animate
+        nodes = list(walk(self.tree))
+        for node in nodes:
+            for data in ([node.object] if node.object is not None else []) + list(node.properties) + (
+                    [node.transform] if node.transform is not None else []):
+                websocket.write_message(data, binary=True)
+        for node in nodes:
+            if node.animation is not None:
+                websocket.write_message(node.animation, binary=True)
+bridge = Bridge(host="127.0.0.1")
 print("zmq_url=" + bridge.zmq_url, flush=True)
 print("web_url=" + bridge.web_url, flush=True)
 bridge.run()
@@ -75,7 +106,7 @@ class MeshcatServer:
 
     def __init__(self, *, timeout: float = 30.0):
         self._proc = subprocess.Popen(
-            [sys.executable, "-u", "-c", _SERVER_CODE],
+            [sys.executable, "-u", "-c", f"TIMELINE = {timeline_html()!r}\n" + _SERVER_CODE],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
