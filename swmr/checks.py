@@ -21,7 +21,9 @@ finding is a warning on the summary. The checks (names as in ``summary.json``):
   fails below 0.
 - ``suspension_stroke`` (soft): a suspension travel beyond the stroke
   (``|s| > RobotParams.suspension_stroke``: the bump stop is in contact).
-  Value: the largest ``|s|`` [m].
+  Value: the largest ``|s|`` [m]. ``intervals`` per wheel, timed as ``wheel_lift_off``'s, and
+  ``extreme`` per wheel: the travel [m] of largest ``|s|`` beyond the stroke (sign: + compressed,
+  - extended), None for a wheel that stayed within it.
 - ``joint_limits`` (hard): an arm joint outside ``ArmParams.position_limits``.
   Value: the value of the joint that came closest to (or went furthest past) its
   limits, at that moment [rad or m, as the detail says].
@@ -32,7 +34,14 @@ finding is a warning on the summary. The checks (names as in ``summary.json``):
   ``intervals`` per wheel: ``[t_start, t_end]`` with ``t_start`` the first sample
   in the air and ``t_end`` the first sample back on the ground (or the last
   sample of the run); durations are ``t_end - t_start``, to one sample's
-  spacing. Value: the longest interval [s].
+  spacing. Value: the longest interval [s]. ``until_end``: the wheels still in the air at the
+  last sample (their last interval ends there); ``suspension_stroke`` and ``suspension_pull``
+  have the same key.
+- ``suspension_pull`` (soft): a suspension in tension, its force (``preload + k s + C sdot``
+  plus any bump stop, :func:`swmr.forces.suspension_forces`) negative: the spring-damper pulls
+  the base down and the wheel up instead of holding the base up. ``intervals`` per wheel, timed as
+  ``wheel_lift_off``'s, and ``extreme`` per wheel: the most negative force [N], None for a wheel
+  never in tension. Value: the smallest suspension force of the run [N]; warns < 0.
 
 All checks are evaluated at the recorded samples only (every ``output_dt``),
 so a failure is timed to one sample. A non-finite value fails a hard check.
@@ -49,7 +58,8 @@ from swmr.errors import PhysicallyInvalid
 from swmr.params import WHEEL_NAMES, is_prismatic
 from swmr.terrain import TerrainOutOfBounds
 
-CHECK_NAMES = ("base_overturned", "below_ground", "suspension_stroke", "joint_limits", "joint_rates", "wheel_lift_off")
+CHECK_NAMES = ("base_overturned", "below_ground", "suspension_stroke", "joint_limits", "joint_rates", "wheel_lift_off",
+               "suspension_pull")
 """The checks, in the order of :meth:`PlausibilityMonitor.entries`."""
 
 
@@ -113,6 +123,10 @@ def _clearance_detail(k, clear, t):
     return f"{_POINTS[k]} {clear:.4g} m above the ground at t = {t:.6g} s"
 
 
+def _pull_detail(k, force, t):
+    return f"suspension force {force:.6g} N ({WHEEL_NAMES[k]}) at t = {t:.6g} s"
+
+
 def _stroke_detail(k, s, t, stroke):
     side = "compressed" if s > 0 else "extended"
     return f"|travel| {abs(s):.4g} m ({WHEEL_NAMES[k]}, {side}) at t = {t:.6g} s, stroke {stroke:.4g} m"
@@ -124,6 +138,61 @@ class _LiftOff:
 
     closed: list[list[float]] = field(default_factory=list)
     start: float | None = None
+
+
+class WheelEpisodes:
+    """Per wheel, the time intervals during which a condition held, and its extreme value in them.
+
+    Fed one sample at a time (:meth:`observe`). An interval is ``[t_start, t_end]`` [s]: ``t_start``
+    the first sample where the condition holds, ``t_end`` the first sample where it no longer does
+    (or the last sample seen, for one still open): as ``wheel_lift_off`` times them, to one sample.
+    The extreme is the value of largest ``key`` (see :meth:`observe`) over the samples in an interval.
+    """
+
+    def __init__(self):
+        self.closed = {w: [] for w in WHEEL_NAMES}
+        self.start: dict[str, float | None] = {w: None for w in WHEEL_NAMES}
+        self.extreme: dict[str, tuple[float, float] | None] = {w: None for w in WHEEL_NAMES}  # (key, value)
+        self.open = 0  # wheels with an open interval
+        self.t_last: float | None = None
+
+    def observe(self, t: float, holds, values, keys) -> None:
+        """The sample at ``t`` [s]: per wheel (FR, FL, BR, BL) whether the condition ``holds``,
+        the ``values`` to report and their ``keys`` (larger is more extreme)."""
+        for i, w in enumerate(WHEEL_NAMES):
+            if holds[i]:
+                if self.start[w] is None:
+                    self.start[w] = t
+                    self.open += 1
+                best = self.extreme[w]
+                if best is None or keys[i] > best[0]:
+                    self.extreme[w] = (keys[i], values[i])
+            elif self.start[w] is not None:
+                self.closed[w].append([self.start[w], t])
+                self.start[w] = None
+                self.open -= 1
+        self.t_last = t
+
+    def seen(self, t: float) -> None:
+        """A sample at ``t`` [s] where the condition holds for no wheel, and none is open (nothing to do)."""
+        self.t_last = t
+
+    def intervals(self) -> dict[str, list[list[float]]]:
+        """Per wheel, its intervals ``[t_start, t_end]`` [s], the open one last (to the last sample)."""
+        out = {}
+        for w in WHEEL_NAMES:
+            out[w] = [list(iv) for iv in self.closed[w]]
+            if self.start[w] is not None:
+                out[w].append([self.start[w], self.t_last])
+        return out
+
+    def until_end(self) -> list[str]:
+        """The wheels whose last interval is still open at the last sample seen (the run ended in it)."""
+        return [w for w in WHEEL_NAMES if self.start[w] is not None]
+
+    def extremes(self) -> dict[str, float | None]:
+        """Per wheel, the extreme value over its intervals, None for a wheel with none."""
+        return {w: (None if e is None else e[1]) for w, e in self.extreme.items()}
 
 
 # --- the checks of one ordinary sample, compiled ---------------------------------------------------
@@ -268,7 +337,10 @@ class PlausibilityMonitor:
             "joint_limits": _Check("joint_limits", hard=True),
             "joint_rates": _Check("joint_rates", hard=False),
             "wheel_lift_off": _Check("wheel_lift_off", hard=False),
+            "suspension_pull": _Check("suspension_pull", hard=False),
         }
+        self._beyond_stroke = WheelEpisodes()  # |s| > stroke, extreme: the travel of largest |s|
+        self._tension = WheelEpisodes()  # suspension force < 0, extreme: the most negative force
         self._air = {w: _LiftOff() for w in WHEEL_NAMES}
         self._in_air = 0  # wheels with an open interval
         self._t_last: float | None = None
@@ -307,8 +379,14 @@ class PlausibilityMonitor:
             ]
             self._stroke(t, q)
             self._rates(t, np.asarray(v, dtype=float), ev)
-        else:
+            self._stroke_episodes(t, q)
+        else:  # every travel within the stroke (the scan says so)
             first = [self._overturned(t, q)]
+            if self._beyond_stroke.open:
+                self._stroke_episodes(t, q)
+            else:
+                self._beyond_stroke.seen(t)
+        self._pull(t, ev)
         self._lift_off(t, ev)
         self._t_last = t
         self._n += 1
@@ -451,6 +529,22 @@ class PlausibilityMonitor:
         if not worst <= self.stroke:
             c.failed(t, f"suspension {WHEEL_NAMES[k]} travel {s[k]:.4g} m beyond the stroke +-{self.stroke:.4g} m (bump stop)")
 
+    def _stroke_episodes(self, t, q):
+        s = q[self.iq_s].tolist()
+        self._beyond_stroke.observe(t, [abs(x) > self.stroke for x in s], s, [abs(x) for x in s])
+
+    def _pull(self, t, ev):
+        c = self._checks["suspension_pull"]
+        force = np.asarray(ev.suspension, dtype=float).tolist()
+        k = min(range(4), key=force.__getitem__)
+        c.update(-force[k], force[k], _pull_detail, k, force[k], t)
+        if not force[k] < 0.0 and not self._tension.open:
+            self._tension.seen(t)
+            return
+        self._tension.observe(t, [f < 0.0 for f in force], force, [-f for f in force])
+        if force[k] < 0.0:
+            c.failed(t, f"suspension {WHEEL_NAMES[k]} in tension ({force[k]:.4g} N: it pulls the base down)")
+
     def _lift_off(self, t, ev):
         tire = np.asarray(ev.tire).tolist()
         if not self._in_air and 0.0 not in tire:  # every wheel on the ground, as before: nothing to do
@@ -484,13 +578,18 @@ class PlausibilityMonitor:
         out = [
             c["base_overturned"].entry("value: largest tilt of the base z axis from the vertical [deg], fails > 90"),
             c["below_ground"].entry("value: smallest clearance of the base CM and wheel centres above the ground [m], fails < 0"),
-            c["suspension_stroke"].entry("value: largest |suspension travel| [m], warns > stroke"),
+            {**c["suspension_stroke"].entry("value: largest |suspension travel| [m], warns > stroke"),
+             "intervals": self._beyond_stroke.intervals(), "extreme": self._beyond_stroke.extremes(),
+             "until_end": self._beyond_stroke.until_end()},
             c["joint_limits"].entry("value: the joint value closest to or furthest past its limits [rad or m]",
                                     empty="no arm joints" if self._n else "no samples observed"),
             c["joint_rates"].entry("value: largest |rate| / velocity limit or |torque| / effort limit [-], warns > 1",
                                    empty="no arm joints" if self._n else "no samples observed"),
         ]  # fmt: skip
         out.append(self._lift_off_entry())
+        out.append({**c["suspension_pull"].entry("value: smallest suspension force [N], warns < 0 (tension)"),
+                    "intervals": self._tension.intervals(), "extreme": self._tension.extremes(),
+                    "until_end": self._tension.until_end()})
         return out
 
     def _lift_off_entry(self) -> dict:
@@ -514,5 +613,5 @@ class PlausibilityMonitor:
             "name": c.name, "ok": ok, "hard": False, "first_failure_t": c.first_failure_t,
             "value": max(durations) if durations else (0.0 if self._n else None),
             "detail": f"{detail} (value: longest time in the air [s], to one sample)",
-            "intervals": intervals,
+            "intervals": intervals, "until_end": [w for w, air in self._air.items() if air.start is not None],
         }  # fmt: skip

@@ -148,9 +148,15 @@ def jsonable(x):
 
 
 class ChannelStats:
-    """Running min, max, peak ``|x|`` and RMS of every column of a table, fed in blocks.
+    """Running min, max, peak ``|x|``, RMS, mean and the RMS of the deviation from the first sample
+    of every column of a table, fed in blocks.
 
-    NaN propagates (a channel with a NaN reports NaN, written as null).
+    The deviation sums are of ``x - x_start`` (``x_start`` the column's first row: the run's static
+    equilibrium, where :func:`swmr.simulate.simulate` starts), summed directly rather than derived
+    from the sums of ``x`` and ``x^2``: a channel that never moves from its start (zero deviation in
+    exact arithmetic) then gets an RMS deviation of exactly 0, not the ``sqrt(eps) |x|`` of the
+    cancelling difference ``mean(x^2) - mean(x)^2``. NaN propagates (a channel with a NaN reports
+    NaN, written as null).
     """
 
     def __init__(self):
@@ -161,23 +167,33 @@ class ChannelStats:
         """Add the rows ``data`` ``(n, len(columns))``."""
         if not len(data):
             return
+        if self.columns is None:
+            self.start = data[0].astype(float, copy=True)
+        dev = data - self.start
         mins, maxs = data.min(axis=0), data.max(axis=0)
-        sq = np.einsum("ij,ij->j", data, data)
+        sq, dsum, dsq = np.einsum("ij,ij->j", data, data), dev.sum(axis=0), np.einsum("ij,ij->j", dev, dev)
         if self.columns is None:
             self.columns, self.min, self.max, self.sumsq = list(columns), mins, maxs, sq
+            self.dev_sum, self.dev_sumsq = dsum, dsq
         else:
             self.min, self.max, self.sumsq = np.minimum(self.min, mins), np.maximum(self.max, maxs), self.sumsq + sq
+            self.dev_sum, self.dev_sumsq = self.dev_sum + dsum, self.dev_sumsq + dsq
         self.n += len(data)
 
     def channels(self) -> dict:
-        """``{column: {"peak", "rms", "min", "max"}}`` (all 0 with no rows)."""
+        """``{column: {"peak", "rms", "min", "max", "start", "mean", "rms_from_start"}}`` (all 0 with no
+        rows): ``start`` the first sample's value, ``mean`` the mean (``start`` + the mean deviation),
+        ``rms_from_start`` the RMS of ``x - start``, in the column's unit."""
         if self.columns is None:
             return {}
         out = {}
         for k, col in enumerate(self.columns):
             lo, hi = float(self.min[k]), float(self.max[k])
+            start = float(self.start[k])
             out[col] = {"peak": max(abs(lo), abs(hi)) if not (math.isnan(lo) or math.isnan(hi)) else math.nan,
-                        "rms": math.sqrt(float(self.sumsq[k]) / self.n), "min": lo, "max": hi}
+                        "rms": math.sqrt(float(self.sumsq[k]) / self.n), "min": lo, "max": hi,
+                        "start": start, "mean": start + float(self.dev_sum[k]) / self.n,
+                        "rms_from_start": math.sqrt(float(self.dev_sumsq[k]) / self.n)}
         return out
 
 
@@ -258,7 +274,8 @@ def stability_stats(df: pd.DataFrame) -> dict:
 
 def empty_channels(columns) -> dict:
     """The channel statistics of a table with no rows: all 0 for every column but ``t``."""
-    return {c: {"peak": 0.0, "rms": 0.0, "min": 0.0, "max": 0.0} for c in columns if c != "t"}
+    return {c: {"peak": 0.0, "rms": 0.0, "min": 0.0, "max": 0.0, "start": 0.0, "mean": 0.0, "rms_from_start": 0.0}
+            for c in columns if c != "t"}
 
 
 def table_stats(df: pd.DataFrame) -> dict:

@@ -174,7 +174,7 @@ def test_robot_at_rest_passes_every_check_and_the_entries_follow_the_interface(f
     for e in entries:
         assert {"name", "ok", "hard", "first_failure_t", "value", "detail"} <= set(e)
         assert e["ok"] and e["first_failure_t"] is None, e
-    assert [e["hard"] for e in entries] == [True, True, False, True, False, False]
+    assert [e["hard"] for e in entries] == [True, True, False, True, False, False, False]
     assert entries[0]["value"] == pytest.approx(0.0, abs=1e-3)  # level base
     assert entries[1]["value"] == pytest.approx(PAPER.wheel.radius, abs=0.02)  # wheel centres a radius up, less tire sink
 

@@ -246,7 +246,7 @@ def test_a_physically_invalid_run_is_saved_and_exits_1_with_the_check(tmp_path):
     res = CliRunner().invoke(main, ["simulate", str(wall), "--no-plot", "--out", str(tmp_path / "r")])
     assert res.exit_code == 1, res.output
     assert "physically invalid at t = 0.5 s: below_ground: the wheel centre FR is" in res.output
-    assert re.search(r"^warning: suspension_stroke: first failed at t = 0\.5 s", res.output, re.M)
+    assert re.search(r"^warning: suspension FR reached its stroke \(on its bump stop\) at t = 0\.5 s", res.output, re.M)
     back = Result.load(tmp_path / "r")
     assert back.info["status"] == "physically_invalid" and len(back) == 51 and back.t[-1] == pytest.approx(0.5)
     checks = {c["name"]: c for c in json.loads((tmp_path / "r" / "summary.json").read_text())["checks"]}
