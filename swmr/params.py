@@ -313,6 +313,42 @@ class TireParams:
         )
 
 
+def checked_joint_labels(labels: Any, n: int, name: str = "joint_labels") -> tuple[str, ...]:
+    """``labels`` as a tuple of ``n`` distinct non-empty strings (one per joint of an arm), or a
+    :class:`ParameterError` naming the entry at fault."""
+    labels = _seq(name, labels, n)
+    for i, label in enumerate(labels):
+        if not isinstance(label, str) or not label.strip():
+            raise ParameterError(f"{name}[{i}]", label, "must be a non-empty string")
+    seen: dict[str, int] = {}
+    for i, label in enumerate(labels):
+        if label in seen:
+            raise ParameterError(name, list(labels), f"must be distinct: entries {seen[label]} and {i} are {label!r}")
+        seen[label] = i
+    return tuple(labels)
+
+
+def default_joint_labels(joint_types: Sequence[Any], joint_axes: Sequence[Vec3]) -> tuple[str, ...]:
+    """The default roles of an arm's joints: ``("waist", "shoulder", "elbow")`` for a PUMA-like
+    arm -- three revolute joints, the first about the mount's z axis, the other two parallel to
+    each other and perpendicular to it (the paper's arms) -- and ``joint1`` .. ``jointP`` for any
+    other arm.
+
+    Args:
+        joint_types: Each joint's :class:`JointType`.
+        joint_axes: Each joint's unit axis in its parent link's frame (all parallel to the mount
+            frame at zero joint values) [-].
+    """
+    n = len(joint_types)
+    if n == 3 and all(JointType(t) is JointType.REVOLUTE for t in joint_types):
+        a1, a2, a3 = (np.asarray(a, dtype=float) for a in joint_axes)
+        tol = 1e-9  # unit axes: |cos| within 1e-9 of 1 (parallel) or of 0 (perpendicular)
+        if (abs(abs(a1[2]) - 1.0) < tol and abs(abs(float(a2 @ a3)) - 1.0) < tol
+                and abs(float(a1 @ a2)) < tol):
+            return ("waist", "shoulder", "elbow")
+    return tuple(f"joint{j + 1}" for j in range(n))
+
+
 @dataclass(frozen=True)
 class ArmParams:
     """A serial arm mounted on the base: P links, P joints (revolute or prismatic).
@@ -348,6 +384,11 @@ class ArmParams:
             the URDF's convention: roll, pitch, yaw about the fixed x, y, z axes,
             i.e. ``R = Rz(yaw) Ry(pitch) Rx(roll)`` -- not the paper's
             ``Rx Ry Rz`` used for the base's roll/pitch/yaw columns, [rad].
+        joint_labels: The role of each joint, shown in the figures' legends
+            (``armR shoulder``); non-empty and distinct. None (the default) takes
+            :func:`default_joint_labels`: ``waist, shoulder, elbow`` for a PUMA
+            (the paper's arms), ``joint1`` .. ``jointP`` otherwise. Only a label:
+            the columns stay ``<name>_q<j>``.
     """
 
     name: str
@@ -363,6 +404,7 @@ class ArmParams:
     home: tuple[float, ...] | None = None
     mount_rpy: Vec3 = (0.0, 0.0, 0.0)
     joint_limits: tuple[tuple[float, float], ...] | None = None
+    joint_labels: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", self.name):
@@ -422,6 +464,11 @@ class ArmParams:
                 if not lo < hi:
                     raise ParameterError(f"joint_limits[{i}]", (lo, hi), "must be (lower, upper) with lower < upper")
             set_("joint_limits", bounds)
+
+        labels = self.joint_labels
+        if labels is None:
+            labels = default_joint_labels(self.joint_types, self.joint_axes)
+        set_("joint_labels", checked_joint_labels(labels, n))
 
     @property
     def position_limits(self) -> tuple[tuple[float, float], ...]:

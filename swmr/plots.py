@@ -1,35 +1,75 @@
 """Figures (matplotlib, PNG): the terrain (paper Fig. 6) and the responses.
 
-Every function takes data and a directory or axes, writes PNG files with
-units on the axes, and returns the paths written. Uses the non-interactive
-Agg backend, so it works without a display.
+Each ``*_figure`` function builds a :class:`matplotlib.figure.Figure` from data and returns it,
+so that a caller (or a test) can read what it drew; each ``plot_*`` function writes such figures
+as PNG files, with units on the axes, and returns the paths written. The figures are drawn on
+their own Agg canvas (:class:`matplotlib.backends.backend_agg.FigureCanvasAgg`), never through
+pyplot: importing swmr leaves the user's matplotlib backend (a notebook's, say) as it was, and
+works without a display.
+
+Legends sit outside the axes, to their right, so that they never hide a curve.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Mapping, Sequence
 
-import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from swmr.params import WHEEL_NAMES
 
-from swmr.params import WHEEL_NAMES  # noqa: E402
+WRENCH_FRAME = "world frame, at joint 1"
+"""The frame of the interaction wrench columns ``<arm>_f1_*``, ``<arm>_n1_*`` (README, data contract)."""
+
+_LIFT_RGB = {"FR": "tab:red", "FL": "tab:orange", "BR": "tab:purple", "BL": "tab:brown"}
 
 
-def plot_terrain(terrain, wheel_y: dict[str, float], x_range: tuple[float, float], path: Path) -> Path:
+def new_figure(width: float, height: float) -> Figure:
+    """A figure of ``width`` x ``height`` [inch] on its own Agg canvas, laid out by matplotlib's
+    constrained layout (which leaves room for the legends outside the axes)."""
+    fig = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def save_figure(fig: Figure, path: Path, dpi: int = 100) -> Path:
+    """Write ``fig`` to the PNG file ``path``; returns the path."""
+    fig.savefig(path, dpi=dpi)
+    return Path(path)
+
+
+def _legend_outside(ax) -> None:
+    """The axes' legend to the right of the axes, outside them: it hides no curve."""
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, frameon=False)
+
+
+def _panel(ax, t, series: Mapping[str, np.ndarray], ylabel: str, title: str) -> None:
+    for label, y in series.items():
+        ax.plot(t, np.asarray(y, dtype=float), label=label, lw=1.2)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    if len(series) > 1:
+        _legend_outside(ax)
+
+
+# --- terrain --------------------------------------------------------------------------------------
+
+
+def terrain_figure(terrain, wheel_y: dict[str, float], x_range: tuple[float, float]) -> Figure:
     """Ground height under each track along x (the paper's Fig. 6).
 
     Args:
         terrain: A :class:`swmr.terrain.Terrain`.
         wheel_y: Lateral position of each track, e.g. ``{"right": -1.7, "left": 1.7}`` [m].
         x_range: x interval to draw, [m].
-        path: PNG file to write.
     """
     x = np.linspace(*x_range, 2000)
-    fig, axes = plt.subplots(len(wheel_y), 1, figsize=(8, 2.6 * len(wheel_y)), sharex=True)
-    axes = np.atleast_1d(axes)
+    fig = new_figure(8, 2.6 * len(wheel_y))
+    axes = np.atleast_1d(fig.subplots(len(wheel_y), 1, sharex=True))
     for ax, (label, y) in zip(axes, wheel_y.items()):
         h = terrain.height(x, np.full_like(x, y))
         ax.plot(x, 100 * h, color="saddlebrown")
@@ -38,79 +78,123 @@ def plot_terrain(terrain, wheel_y: dict[str, float], x_range: tuple[float, float
         ax.set_title(f"{label} track (y = {y:+.2f} m): peak-to-lowest {100 * (h.max() - h.min()):.1f} cm")
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("X [m]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return fig
 
 
-def _panel(ax, t, series: dict[str, np.ndarray], ylabel: str, title: str):
-    for label, y in series.items():
-        ax.plot(t, y, label=label, lw=1.2)
-    ax.set_ylabel(ylabel)
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    if len(series) > 1:
-        ax.legend(fontsize=7, ncol=min(4, len(series)))
+def plot_terrain(terrain, wheel_y: dict[str, float], x_range: tuple[float, float], path: Path) -> Path:
+    """Write :func:`terrain_figure` to the PNG file ``path``."""
+    return save_figure(terrain_figure(terrain, wheel_y, x_range), path, dpi=110)
 
 
-def plot_responses(df, out_dir: Path, arm_names=None) -> list[Path]:
-    """Response figures from a data-contract table; returns the PNG paths.
+# --- responses ------------------------------------------------------------------------------------
 
-    Writes ``base_motion.png`` (heave, roll, pitch, speed), ``wheel_forces.png``
-    (suspension and tire forces), ``arms.png`` (joint angles and torques) and
-    ``interaction_wrench.png`` (f_1, n_1 per arm, world frame).
+
+def _arm_names(df) -> list[str]:
+    return sorted({c.split("_f1_")[0] for c in df.columns if "_f1_" in c})
+
+
+def _n_joints(df, arm: str) -> int:
+    n = 0
+    while f"{arm}_q{n + 1}" in df.columns:
+        n += 1
+    return n
+
+
+def response_figures(df, arm_names: Sequence[str] | None = None,
+                     joint_labels: Mapping[str, Sequence[str]] | None = None) -> dict[str, Figure]:
+    """The response figures of a data-contract table, by PNG file name.
+
+    ``base_motion.png`` (heave, roll, pitch, speed), ``wheel_forces.png`` (suspension and tire
+    forces) and, with arms, ``arms.png`` (joint angles [deg] and torques [kN m], legends
+    ``<arm> <joint label>``) and ``interaction_wrench.png`` (f_1 [kN], n_1 [kN m] of each arm, in
+    the frame of the columns: :data:`WRENCH_FRAME`).
+
+    Args:
+        df: A data-contract table (:class:`pandas.DataFrame`).
+        arm_names: The arms to draw; default those with wrench columns in ``df``.
+        joint_labels: Per arm, the role of each joint (:attr:`swmr.params.ArmParams.joint_labels`);
+            an arm not given is labelled ``joint1`` ...
     """
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    t = df["t"].to_numpy()
-    if arm_names is None:
-        arm_names = sorted({c.split("_f1_")[0] for c in df.columns if "_f1_" in c})
-    paths = []
+    t = df["t"].to_numpy(dtype=float)
+    arm_names = list(arm_names) if arm_names is not None else _arm_names(df)
+    joint_labels = dict(joint_labels or {})
+    figs: dict[str, Figure] = {}
 
-    fig, ax = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    fig = new_figure(8, 9)
+    ax = fig.subplots(4, 1, sharex=True)
     _panel(ax[0], t, {"base_z": df["base_z"]}, "[m]", "base CM height")
     _panel(ax[1], t, {"roll": np.degrees(df["base_roll"])}, "[deg]", "roll")
     _panel(ax[2], t, {"pitch": np.degrees(df["base_pitch"])}, "[deg]", "pitch")
     _panel(ax[3], t, {"vx": df["base_vx"]}, "[m/s]", "forward speed")
     ax[-1].set_xlabel("t [s]")
-    fig.tight_layout()
-    paths.append(out_dir / "base_motion.png")
-    fig.savefig(paths[-1], dpi=100)
-    plt.close(fig)
+    figs["base_motion.png"] = fig
 
-    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    fig = new_figure(8, 6)
+    ax = fig.subplots(2, 1, sharex=True)
     _panel(ax[0], t, {w: df[f"susp_force_{w}"] / 1e3 for w in WHEEL_NAMES}, "[kN]", "suspension force on the base")
     _panel(ax[1], t, {w: df[f"tire_force_{w}"] / 1e3 for w in WHEEL_NAMES}, "[kN]", "tire force")
     ax[-1].set_xlabel("t [s]")
-    fig.tight_layout()
-    paths.append(out_dir / "wheel_forces.png")
-    fig.savefig(paths[-1], dpi=100)
-    plt.close(fig)
+    figs["wheel_forces.png"] = fig
 
     if arm_names:
-        fig, ax = plt.subplots(2, len(arm_names), figsize=(5 * len(arm_names), 6), sharex=True, squeeze=False)
+        fig = new_figure(6 * len(arm_names), 6)
+        ax = fig.subplots(2, len(arm_names), sharex=True, squeeze=False)
         for k, arm in enumerate(arm_names):
-            qcols = sorted(c for c in df.columns if c.startswith(f"{arm}_q"))
-            tcols = sorted(c for c in df.columns if c.startswith(f"{arm}_tau"))
-            _panel(ax[0, k], t, {c: np.degrees(df[c]) for c in qcols}, "[deg]", f"{arm} joint angles")
-            _panel(ax[1, k], t, {c: df[c] / 1e3 for c in tcols}, "[kN m]", f"{arm} joint torques")
+            n = _n_joints(df, arm)
+            labels = list(joint_labels.get(arm) or [f"joint{j + 1}" for j in range(n)])
+            if len(labels) != n:
+                raise ValueError(f"joint_labels[{arm!r}] has {len(labels)} labels for the {n} joints of the table")
+            _panel(ax[0, k], t, {f"{arm} {labels[j]}": np.degrees(df[f"{arm}_q{j + 1}"]) for j in range(n)},
+                   "[deg]", f"{arm} joint angles")
+            _panel(ax[1, k], t, {f"{arm} {labels[j]}": df[f"{arm}_tau{j + 1}"] / 1e3 for j in range(n)},
+                   "[kN m]", f"{arm} joint torques")
             ax[1, k].set_xlabel("t [s]")
-        fig.tight_layout()
-        paths.append(out_dir / "arms.png")
-        fig.savefig(paths[-1], dpi=100)
-        plt.close(fig)
+        figs["arms.png"] = fig
 
-        fig, ax = plt.subplots(2, len(arm_names), figsize=(5 * len(arm_names), 6), sharex=True, squeeze=False)
+        fig = new_figure(6 * len(arm_names), 6)
+        fig.suptitle(f"interaction wrench of the base on each arm's link 1 ({WRENCH_FRAME})", fontsize=11)
+        ax = fig.subplots(2, len(arm_names), sharex=True, squeeze=False)
         for k, arm in enumerate(arm_names):
-            _panel(ax[0, k], t, {c: df[f"{arm}_f1_{c}"] / 1e3 for c in "xyz"}, "[kN]", f"{arm}: force of base on link 1")
-            _panel(ax[1, k], t, {c: df[f"{arm}_n1_{c}"] / 1e3 for c in "xyz"}, "[kN m]", f"{arm}: moment about joint 1")
+            _panel(ax[0, k], t, {f"f1_{c}": df[f"{arm}_f1_{c}"] / 1e3 for c in "xyz"}, "[kN]",
+                   f"{arm}: force of the base on link 1 ({WRENCH_FRAME})")
+            _panel(ax[1, k], t, {f"n1_{c}": df[f"{arm}_n1_{c}"] / 1e3 for c in "xyz"}, "[kN m]",
+                   f"{arm}: moment about joint 1 ({WRENCH_FRAME})")
             ax[1, k].set_xlabel("t [s]")
-        fig.tight_layout()
-        paths.append(out_dir / "interaction_wrench.png")
-        fig.savefig(paths[-1], dpi=100)
-        plt.close(fig)
-    return paths
+        figs["interaction_wrench.png"] = fig
+    return figs
+
+
+def plot_responses(df, out_dir: Path, arm_names: Sequence[str] | None = None,
+                   joint_labels: Mapping[str, Sequence[str]] | None = None) -> list[Path]:
+    """Write :func:`response_figures` into ``out_dir`` (created if needed); returns the PNG paths."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return [save_figure(fig, out_dir / name) for name, fig in response_figures(df, arm_names, joint_labels).items()]
+
+
+# --- wheels: suspension travel, height against the terrain, contact -------------------------------
+
+
+def runs(t: np.ndarray, flag: np.ndarray) -> list[list[float]]:
+    """``[t_start, t_end]`` [s] of each run of samples where ``flag`` is true: from the run's first
+    sample to the first sample after it (or the last sample, if the run lasts to the end)."""
+    t = np.asarray(t, dtype=float)
+    flag = np.asarray(flag, dtype=bool)
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], flag.astype(int), [0]))))
+    return [[float(t[a]), float(t[min(b, len(t) - 1)])] for a, b in zip(edges[::2], edges[1::2])]
+
+
+def contact_flags(df) -> dict[str, np.ndarray]:
+    """Per wheel, whether it touches the ground at each sample: the column ``contact_W`` (1.0 in
+    contact) where the table has it, else ``tire_force_W > 0`` (the tire force is exactly 0 in the
+    air)."""
+    out = {}
+    for w in WHEEL_NAMES:
+        if f"contact_{w}" in df.columns:
+            out[w] = df[f"contact_{w}"].to_numpy(dtype=float) > 0.5
+        else:
+            out[w] = df[f"tire_force_{w}"].to_numpy(dtype=float) > 0.0
+    return out
 
 
 def lift_off_intervals(df) -> dict[str, list[list[float]]]:
@@ -118,18 +202,96 @@ def lift_off_intervals(df) -> dict[str, list[list[float]]]:
     ``df``, as the ``wheel_lift_off`` check times them: from the first sample in the air to the first
     back on the ground (or the last sample)."""
     t = df["t"].to_numpy(dtype=float)
-    out = {}
-    for w in WHEEL_NAMES:
-        air = df[f"tire_force_{w}"].to_numpy(dtype=float) == 0.0
-        edges = np.flatnonzero(np.diff(np.concatenate(([0], air.astype(int), [0]))))
-        out[w] = [[float(t[a]), float(t[min(b, len(t) - 1)])] for a, b in zip(edges[::2], edges[1::2])]
-    return out
+    return {w: runs(t, df[f"tire_force_{w}"].to_numpy(dtype=float) == 0.0) for w in WHEEL_NAMES}
 
 
-_LIFT_RGB = {"FR": "tab:red", "FL": "tab:orange", "BR": "tab:purple", "BL": "tab:brown"}
+def suspension_travel_figure(df, stroke: float | None = None) -> Figure:
+    """Suspension travel ``susp_travel_W`` [m] of each wheel against time, one panel per wheel
+    (``suspension_travel.png``).
+
+    The travel is along the base z axis, positive up (compression), 0 at the design position
+    (README, conventions). With ``stroke`` [m] (:meth:`swmr.params.RobotParams.suspension_stroke`)
+    the titles give it, and the bump stops ``+-stroke`` are drawn (dashed) once the travel exceeds
+    half of it on any wheel (drawn always, they would flatten a travel of a few cm on a 0.5 m
+    stroke). The panels share their y axis, so that the wheels compare at a glance.
+    """
+    t = df["t"].to_numpy(dtype=float)
+    travel = {w: df[f"susp_travel_{w}"].to_numpy(dtype=float) for w in WHEEL_NAMES}
+    peaks = {w: float(np.nanmax(np.abs(s))) if np.any(np.isfinite(s)) else 0.0 for w, s in travel.items()}
+    fig = new_figure(8, 8)
+    axes = fig.subplots(len(WHEEL_NAMES), 1, sharex=True, sharey=True)
+    for ax, w in zip(axes, WHEEL_NAMES):
+        ax.plot(t, travel[w], lw=1.2, label=f"susp_travel_{w}")
+        title = f"{w} suspension travel (positive up, compression): peak |s| {peaks[w]:.3g} m"
+        if stroke is not None:
+            title += f", stroke {stroke:.3g} m"
+            if max(peaks.values()) > 0.5 * stroke:
+                for sign in (1.0, -1.0):
+                    ax.axhline(sign * stroke, color="k", ls="--", lw=0.8)
+        ax.axhline(0.0, color="grey", lw=0.6)
+        ax.set_title(title, fontsize=10)
+        ax.set_ylabel("[m]")
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    return fig
 
 
-def plot_stability(df, path: Path, lift_off: dict[str, list[list[float]]] | None = None) -> Path:
+def plot_suspension_travel(df, path: Path, stroke: float | None = None) -> Path:
+    """Write :func:`suspension_travel_figure` to the PNG file ``path``."""
+    return save_figure(suspension_travel_figure(df, stroke), path)
+
+
+CONTACT_RGB = "tab:green"
+"""Shading of the intervals in contact, in :func:`wheel_height_figure`."""
+LIFT_OFF_RGB = "tab:red"
+"""Shading of the lift-off intervals, in :func:`wheel_height_figure`."""
+
+
+def wheel_height_figure(df, wheel_radius: float | None = None) -> Figure:
+    """Each wheel's height against the terrain under it, one panel per wheel
+    (``wheel_height.png``): ``wheel_z_W`` (wheel centre) and ``terrain_W`` [m], and with
+    ``wheel_radius`` [m] the wheel's lowest point ``wheel_z_W - wheel_radius`` (dashed; below the
+    terrain by the tire's deflection while in contact).
+
+    The intervals in contact (:func:`contact_flags`) are shaded green, those in the air (lift-off)
+    red, each from its first sample to the first sample of the next (:func:`runs`); the shading
+    patches have the gid ``contact W`` and ``lift-off W``.
+    """
+    t = df["t"].to_numpy(dtype=float)
+    flags = contact_flags(df)
+    fig = new_figure(9, 9)
+    axes = fig.subplots(len(WHEEL_NAMES), 1, sharex=True)
+    for ax, w in zip(axes, WHEEL_NAMES):
+        z = df[f"wheel_z_{w}"].to_numpy(dtype=float)
+        ax.plot(t, z, lw=1.2, color="tab:blue", label=f"wheel_z_{w} (centre)")
+        if wheel_radius is not None:
+            ax.plot(t, z - wheel_radius, lw=1.0, ls="--", color="tab:blue", label="wheel bottom")
+        ax.plot(t, df[f"terrain_{w}"].to_numpy(dtype=float), lw=1.2, color="saddlebrown", label=f"terrain_{w}")
+        air = runs(t, ~flags[w])
+        for k, (t0, t1) in enumerate(runs(t, flags[w])):
+            ax.axvspan(t0, t1, color=CONTACT_RGB, alpha=0.12, lw=0, label="in contact" if k == 0 else None,
+                       gid=f"contact {w}")
+        for k, (t0, t1) in enumerate(air):
+            ax.axvspan(t0, t1, color=LIFT_OFF_RGB, alpha=0.3, lw=0, label="lift-off" if k == 0 else None,
+                       gid=f"lift-off {w}")
+        in_air = sum(t1 - t0 for t0, t1 in air)
+        ax.set_title(f"{w} wheel height and terrain: {len(air)} lift-off(s), {in_air:.3g} s in the air", fontsize=10)
+        ax.set_ylabel("z [m]")
+        ax.grid(alpha=0.3)
+        _legend_outside(ax)
+    axes[-1].set_xlabel("t [s]")
+    return fig
+
+
+def plot_wheel_height(df, path: Path, wheel_radius: float | None = None) -> Path:
+    """Write :func:`wheel_height_figure` to the PNG file ``path``."""
+    return save_figure(wheel_height_figure(df, wheel_radius), path)
+
+
+# --- stability ------------------------------------------------------------------------------------
+
+
+def stability_figure(df, lift_off: dict[str, list[list[float]]] | None = None) -> Figure:
     """The tip-over stability measures against time (``stability.png``).
 
     Panels: the support-moment margin ``stab_margin`` [-] (its minimum marked with its edge), the
@@ -140,13 +302,13 @@ def plot_stability(df, path: Path, lift_off: dict[str, list[list[float]]] | None
 
     Args:
         df: A data-contract table with the stability columns.
-        path: PNG file to write.
         lift_off: Per wheel, ``[t_start, t_end]`` [s] in the air (the ``wheel_lift_off`` check's
             ``intervals``); default: from the table's zero tire forces (:func:`lift_off_intervals`).
     """
     t = df["t"].to_numpy(dtype=float)
     lift_off = lift_off if lift_off is not None else lift_off_intervals(df)
-    fig, ax = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
+    fig = new_figure(8, 10)
+    ax = fig.subplots(4, 1, sharex=True)
     margin = df["stab_margin"].to_numpy(dtype=float)
     _panel(ax[0], t, {"stab_margin": margin}, "[-]", "support-moment margin (1: CM midway, 0: onset of tip-over)")
     if np.any(~np.isnan(margin)):
@@ -159,7 +321,7 @@ def plot_stability(df, path: Path, lift_off: dict[str, list[list[float]]] | None
     ax[3].step(t, df["wheels_in_contact"].to_numpy(dtype=float), where="post", lw=1.2)
     ax[3].set_ylim(-0.2, 4.5)
     ax[3].set_ylabel("[-]")
-    ax[3].set_title("wheels in contact (tire force > 0)")
+    ax[3].set_title("wheels in contact (tire force > 0)", fontsize=10)
     ax[3].grid(alpha=0.3)
     for a in ax[:3]:
         a.axhline(0.0, color="k", ls="--", lw=0.8)
@@ -169,9 +331,11 @@ def plot_stability(df, path: Path, lift_off: dict[str, list[list[float]]] | None
                 a.axvspan(t0, max(t1, t0 + 1e-9), color=_LIFT_RGB.get(w, "grey"), alpha=0.2, lw=0,
                           label=f"{w} in the air" if (k == 0 and a is ax[3]) else None)
     if any(lift_off.values()):
-        ax[3].legend(fontsize=7, ncol=4)
+        _legend_outside(ax[3])
     ax[-1].set_xlabel("t [s]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return Path(path)
+    return fig
+
+
+def plot_stability(df, path: Path, lift_off: dict[str, list[list[float]]] | None = None) -> Path:
+    """Write :func:`stability_figure` to the PNG file ``path``."""
+    return save_figure(stability_figure(df, lift_off), path)

@@ -37,14 +37,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import matplotlib
+import numpy as np
+import pandas as pd
+from matplotlib.patches import Rectangle
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from swmr.errors import ParameterError  # noqa: E402
-from swmr.sweep import load_dataset  # noqa: E402
+from swmr.errors import ParameterError
+from swmr.plots import new_figure
+from swmr.sweep import load_dataset
 
 PARAM = "param."
 METRIC = "metric."
@@ -241,9 +240,11 @@ def _order(s: pd.Series) -> list:
 
 def plot_heatmap(values: pd.DataFrame, failed: pd.DataFrame, *, metric: str, agg: str, path: Path) -> Path:
     """Draw a heat map grid (:func:`heatmap_table`) as a PNG; returns the path."""
-    fig, ax = plt.subplots(figsize=(1.2 + 0.9 * max(values.shape[1], 3), 1.4 + 0.6 * max(values.shape[0], 3)))
+    fig = new_figure(1.2 + 0.9 * max(values.shape[1], 3), 1.4 + 0.6 * max(values.shape[0], 3))
+    fig.set_layout_engine("tight")
+    ax = fig.subplots()
     data = np.ma.masked_invalid(values.to_numpy(dtype=float))
-    cmap = plt.get_cmap("RdYlGn" if default_sense(metric) == "max" else "RdYlGn_r").with_extremes(bad="lightgrey")
+    cmap = matplotlib.colormaps.get_cmap("RdYlGn" if default_sense(metric) == "max" else "RdYlGn_r").with_extremes(bad="lightgrey")
     image = ax.imshow(data, cmap=cmap, aspect="auto", origin="lower")
     fig.colorbar(image, ax=ax, label=f"{_strip(metric, METRIC)} ({agg})")
     for i in range(values.shape[0]):
@@ -253,8 +254,8 @@ def plot_heatmap(values: pd.DataFrame, failed: pd.DataFrame, *, metric: str, agg
             if n_failed:
                 text += f"\n{n_failed} failed"
                 if math.isnan(v):
-                    ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, hatch="xx",
-                                               edgecolor="dimgrey", lw=0))
+                    ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, hatch="xx",
+                                           edgecolor="dimgrey", lw=0))
             ax.text(j, i, text, ha="center", va="center", fontsize=7)
     ax.set_xticks(range(values.shape[1]), [_label(c) for c in values.columns], rotation=30, ha="right")
     ax.set_yticks(range(values.shape[0]), [_label(c) for c in values.index])
@@ -263,7 +264,6 @@ def plot_heatmap(values: pd.DataFrame, failed: pd.DataFrame, *, metric: str, agg
     ax.set_title(f"{_strip(metric, METRIC)}\n{agg} over the ok runs of each cell", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return Path(path)
 
 
@@ -355,7 +355,9 @@ def pareto_table(df: pd.DataFrame, spec: Pareto, params: list[str]) -> tuple[pd.
 def plot_pareto(designs: pd.DataFrame, objectives: list, path: Path) -> Path:
     """All designs and the front: one panel per pair of objectives; returns the PNG path."""
     pairs = [(0, 1)] if len(objectives) == 2 else [(0, 1), (0, 2), (1, 2)]
-    fig, axes = plt.subplots(1, len(pairs), figsize=(4.6 * len(pairs), 4.2), squeeze=False)
+    fig = new_figure(4.6 * len(pairs), 4.2)
+    fig.set_layout_engine("tight")
+    axes = fig.subplots(1, len(pairs), squeeze=False)
     front = designs[designs["pareto"]]
     failed = designs[designs["failed"] > 0]
     rest = designs[~designs["pareto"] & (designs["failed"] == 0)]
@@ -376,7 +378,6 @@ def plot_pareto(designs: pd.DataFrame, objectives: list, path: Path) -> Path:
                  fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return Path(path)
 
 

@@ -42,6 +42,7 @@ from lxml import etree
 
 from swmr import limits
 from swmr.errors import InputFileError, ParameterError, UnknownNameError
+from swmr.params import checked_joint_labels
 
 MAX_URDF_BYTES = 50_000_000  # [bytes] a URDF text; the largest in example-robot-data has ~0.5 MB
 UNBOUNDED = 1e6  # [rad] or [m] position limit written for a continuous joint (one q entry in Pinocchio)
@@ -275,6 +276,8 @@ class ArmSpec:
             tip, or on side branches), [rad] or [m]; those not given are locked at 0.
         sha256: The file's SHA-256 (derived when None; when given, the file must still have it:
             a result's ``robot.json`` records it, so that a changed file is refused on load).
+        joint_labels: The role of each chain joint, proximal first, shown in the figures'
+            legends; non-empty and distinct. None (the default): the file's joint names.
 
     Derived on construction:
         n_joints: Number of movable joints on the chain.
@@ -298,6 +301,7 @@ class ArmSpec:
     home: tuple[float, ...] | None = None
     locked: tuple[tuple[str, float], ...] = ()
     sha256: str | None = None
+    joint_labels: tuple[str, ...] | None = None
 
     n_joints: int = field(init=False, compare=False, repr=False)
     joint_names: tuple[str, ...] = field(init=False, compare=False, repr=False)
@@ -355,6 +359,9 @@ class ArmSpec:
         set_("locked", locked)
         set_("sha256", checked_sha256(self.urdf, self.sha256))
         _build(self, read_urdf(self.urdf))
+        prefix = len(self.name) + 1  # joint_names are <name>_<the file's name>
+        labels = self.joint_labels if self.joint_labels is not None else tuple(j[prefix:] for j in self.joint_names)
+        set_("joint_labels", checked_joint_labels(labels, self.n_joints))
 
     def urdf_parts(self, parent: str = "base") -> tuple[list[yourdfpy.Link], list[yourdfpy.Joint]]:
         """The arm's links and joints (prefixed, fresh copies), with its mount joint from ``parent``.

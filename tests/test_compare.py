@@ -100,6 +100,21 @@ def test_report_opens_with_the_table_and_embeds_the_figures(verification):
     assert (out / "comparison.csv").exists()
 
 
+@pytest.mark.slow
+def test_the_yaw_caveat_of_model_b_is_flagged_on_the_real_run(verification):
+    """On the shortened paper manoeuvre A's yaw varies by ~3.5e-5 rad against pitch's 2.5e-2 rad
+    (0.14%, below the 1% of its peers): base_yaw is the one near-zero channel, B's nRMS of it
+    (~0.6) is flagged in report.md with its absolute difference; no other channel is flagged."""
+    out, table, _ = verification
+    assert sorted(set(table.loc[table["near_zero"], "channel"])) == ["base_yaw"]
+    yaw_b = table[(table["channel"] == "base_yaw") & (table["model"] == "B")].iloc[0]
+    assert yaw_b["nrms_diff"] > 0.1  # large, and meaningless: the flag is what a reader needs
+    flagged = [line for line in (out / "report.md").read_text().splitlines()
+               if line.startswith("| `") and "near-zero signal: compare the absolute difference" in line]
+    assert len(flagged) == 1 and flagged[0].startswith("| `base_yaw` |")
+    assert f"max abs B {yaw_b['max_abs_diff']:.3g}" in flagged[0]
+
+
 def _perturbed_c(original):
     """simulate_mujoco on a robot whose base is 1% heavier (a modelling error in C only)."""
 
@@ -127,6 +142,9 @@ def test_cli_passes_and_fails(tmp_path, monkeypatch):
     ok = runner.invoke(main, ["verify", "sim", "--duration", "1.5", "--out", str(tmp_path / "ok")])
     assert ok.exit_code == 0, ok.output
     assert "OK: A and C agree" in ok.output
+    progress = [line for line in ok.stderr.splitlines() if line.startswith("model ")]
+    assert [line.split()[1] for line in progress] == ["A", "B", "C"], ok.stderr  # one line per model, in order
+    assert all(re.search(r": running \.\.\. done in \d+\.\d s$", line) for line in progress), progress
     assert re.search(r"deciding channel: A vs C: \S+ nRMS .* vs tolerance .*: the gated channel closest to its tolerance", ok.output)
     assert (tmp_path / "ok" / "report.md").exists()
 
@@ -264,6 +282,88 @@ def test_cli_fails_on_a_nan_and_names_it(tmp_path, monkeypatch):
     assert out.exit_code == 1, out.output
     assert "deciding channel: A vs C: base_z is not finite at t = 0.2 s" in out.output
     assert "FAILED: a non-finite value (NaN or inf)" in out.output
-    base_row = next(line for line in out.output.splitlines() if line.startswith("base motion"))
-    assert base_row.split()[-1] == "NaN"  # the C column
+    base_row = next(line for line in out.stdout.splitlines() if line.startswith("base_z "))
+    assert base_row.split()[6:8] == ["nan", "nan"]  # A-C max abs and nRMS: nan, not the largest finite value
     assert "Decided by: A vs C: base_z is not finite" in (tmp_path / "v" / "report.md").read_text()
+
+
+# --- what each nRMS is relative to; near-zero channels flagged (issue 15) -------------------
+
+
+def _angles_pair(t, *, roll_amplitude, yaw_amplitude=0.0):
+    """A and C with base_z and base_pitch moving (sines of 2 cm and 0.03 rad), base_roll of
+    ``roll_amplitude`` [rad] and base_yaw of ``yaw_amplitude`` [rad]; C differs from A by a
+    small phase error, so every difference is non-zero."""
+    def channels(phase):
+        s = np.sin(2 * np.pi * t + phase)
+        return {"base_z": 1.0 + 0.02 * s, "base_roll": roll_amplitude * s, "base_pitch": 0.03 * s,
+                "base_yaw": yaw_amplitude * s}
+    return {"A": _result(t, **channels(0.0)), "C": _result(t, **channels(1e-3))}
+
+
+def test_a_channel_whose_reference_is_1e_12_is_flagged_and_a_moving_one_is_not():
+    """base_roll of amplitude 1e-12 rad (far below the 1 urad floor): near zero, and flagged on
+    the console with its absolute difference; base_z and base_pitch (2 cm, 0.03 rad) are not."""
+    from swmr.verify.channel_table import NEAR_ZERO_FLAG, console_text
+
+    t = np.linspace(0.0, 1.0, 501)
+    table = compare_results(_angles_pair(t, roll_amplitude=1e-12, yaw_amplitude=0.01))
+    near = table.set_index("channel")["near_zero"]
+    assert near["base_roll"] and not near["base_z"] and not near["base_pitch"] and not near["base_yaw"]
+    rows = {line.split()[0]: line for line in console_text(table).splitlines() if line.startswith("base_")}
+    assert NEAR_ZERO_FLAG in rows["base_roll"]
+    roll = table.set_index("channel").loc["base_roll"]
+    assert f"max abs C {roll['max_abs_diff']:.3g} rad" in rows["base_roll"]  # the absolute difference, printed
+    assert "below the floor" in rows["base_roll"]
+    for ch in ("base_z", "base_pitch", "base_yaw"):
+        assert NEAR_ZERO_FLAG not in rows[ch], rows[ch]
+
+
+@pytest.mark.parametrize("yaw_amplitude, flagged", [(2.9e-4, True), (3.1e-4, False)])
+def test_near_zero_is_one_percent_of_the_peers(yaw_amplitude, flagged):
+    """Yaw above the 1 urad floor is near zero when its variation is below 1% of the largest of
+    the base angles' (pitch: 0.03 rad amplitude, so the threshold is at 3e-4 rad amplitude; sines
+    of one period share the factor 1/sqrt(2) between amplitude and RMS). Base height is its own
+    peer set: 2 cm is not judged against anything else."""
+    t = np.linspace(0.0, 1.0, 1001)[:-1]  # whole periods: RMS = amplitude / sqrt(2) exactly
+    table = compare_results(_angles_pair(t, roll_amplitude=0.01, yaw_amplitude=yaw_amplitude)).set_index("channel")
+    assert table.loc["base_yaw", "peer_scale"] == pytest.approx(0.03 / np.sqrt(2), rel=1e-12)
+    assert table.loc["base_yaw", "near_zero"] == flagged
+    assert table.loc["base_z", "peer_scale"] == table.loc["base_z", "ref_variation_rms"]
+    assert not table.loc["base_z", "near_zero"]
+
+
+def test_the_table_states_what_each_nrms_is_relative_to():
+    """The header gives the formula and names the reference model; each row gives its normalizer:
+    A's variation where A moves (here base_z: 0.02 / sqrt(2) m), the floor where it does not
+    (base_roll 1e-12 rad: the 1e-06 rad floor)."""
+    from swmr.verify.channel_table import console_text
+
+    t = np.linspace(0.0, 1.0, 1001)[:-1]
+    table = compare_results(_angles_pair(t, roll_amplitude=1e-12))
+    text = console_text(table)
+    assert "nRMS = RMS(model - A) / normalizer" in text and "reference model: A (Pinocchio" in text
+    assert "nRMS relative to" in text.splitlines()[text.splitlines().index("") + 1]  # a column of the table
+    rows = {line.split()[0]: line for line in text.splitlines() if line.startswith("base_")}
+    assert f"RMS(A-mean) {0.02 / np.sqrt(2):.3g}" in rows["base_z"]
+    assert "floor 1e-06" in rows["base_roll"]
+
+
+def test_report_md_carries_the_consoles_rows_and_flags():
+    """report.md's table has the console's cells row for row (normalizer, differences, flag) and
+    the same header lines."""
+    from swmr.verify.channel_table import NEAR_ZERO_FLAG, channel_table, header_lines
+
+    t = np.linspace(0.0, 1.0, 501)
+    table = compare_results(_angles_pair(t, roll_amplitude=1e-12, yaw_amplitude=0.01))
+    text = compare.report_markdown(table, [], scenario_name="synthetic", passed=True)
+    md_rows = [line for line in text.splitlines() if line.startswith("| `")]
+    cells = channel_table(table)
+    assert len(md_rows) == len(cells)
+    for md, (_, row) in zip(md_rows, cells.iterrows()):
+        md_cells = [c.strip() for c in md.strip("|").split("|")]
+        assert md_cells == [f"`{row['channel']}`"] + [str(v) for v in row.iloc[1:]], md
+    flagged = [r for r in md_rows if NEAR_ZERO_FLAG in r]
+    assert len(flagged) == 1 and flagged[0].startswith("| `base_roll` |")
+    for line in header_lines(table):
+        assert line in text

@@ -608,7 +608,7 @@ def test_a_failed_figure_is_a_warning_and_the_data_are_saved(tmp_path, monkeypat
     left in the folder."""
     import swmr.plots
 
-    def broken(table, folder, arm_names):
+    def broken(table, folder, *args, **kwargs):  # plot_responses' signature
         (Path(folder) / "base_motion.png").write_bytes(b"\x89PNG half")
         raise error
 

@@ -59,11 +59,13 @@ def _figures(table, scenario, folder: Path, info: dict | None = None) -> list[Pa
     """The PNG figures of ``table`` (the writer's plot table) in ``folder``; ``info`` the run's facts
     (the lift-off intervals shaded in ``stability.png``)."""
     from swmr.errors import SwmrError
-    from swmr.plots import plot_responses, plot_stability, plot_terrain
+    from swmr.plots import plot_responses, plot_stability, plot_suspension_travel, plot_terrain, plot_wheel_height
 
     params = scenario.robot
-    paths = plot_responses(table, folder, params.arm_names)
+    paths = plot_responses(table, folder, params.arm_names, {a.name: a.joint_labels for a in params.arms})
     paths.append(plot_stability(table, folder / "stability.png", _lift_off(info or {})))
+    paths.append(plot_suspension_travel(table, folder / "suspension_travel.png", params.suspension_stroke))
+    paths.append(plot_wheel_height(table, folder / "wheel_height.png", params.wheel.radius))
     ys = {w: params.wheel.position(w)[1] for w in ("FR", "FL")}
     x0, x1 = float(table["base_x"].iloc[0]) - 5, float(table["base_x"].iloc[-1]) + 5
     try:

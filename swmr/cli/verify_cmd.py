@@ -41,6 +41,28 @@ def _report(table, tolerance: float) -> bool:
     return ok
 
 
+class _ProgressLines:
+    """Prints ``model B (...): running ... done in 4.2 s`` to stderr, one line per model, as
+    :func:`swmr.verify.compare.run_verification` reports the start and end of each."""
+
+    def __init__(self) -> None:
+        self.open = False
+
+    def __call__(self, label: str, seconds: float | None) -> None:
+        if seconds is None:
+            click.echo(f"{label}: running ...", nl=False, err=True)
+            self.open = True
+        else:
+            click.echo(f" done in {seconds:.1f} s", err=True)
+            self.open = False
+
+    def close(self) -> None:
+        """End a line left open by a model that raised (so the error starts on its own line)."""
+        if self.open:
+            click.echo(" failed", err=True)
+            self.open = False
+
+
 def _tolerance(ctx, param, value):
     import math
 
@@ -115,6 +137,7 @@ def sim_cmd(scenario_file: Path | None, out_dir: Path | None, duration: float | 
     the interaction wrenches.
     """
     from swmr.maneuver import Scenario
+    from swmr.verify.channel_table import console_text
     from swmr.verify.compare import check_tolerances, run_verification
 
     if scenario_file is not None:
@@ -132,14 +155,13 @@ def sim_cmd(scenario_file: Path | None, out_dir: Path | None, duration: float | 
     paper_like = scenario.robot.traction == "paper" and all(isinstance(a, ArmParams) for a in scenario.robot.arms)
     models = "A, B and C" if paper_like else "A and C (model B has the paper's traction and swmr's own arms only)"
     click.echo(f"{scenario.name}: running {models} for {duration or scenario.duration:g} s ...", err=True)
+    progress = _ProgressLines()
     try:
-        table, verdict = run_verification(scenario, out_dir, duration=duration)
+        table, verdict = run_verification(scenario, out_dir, duration=duration, progress=progress)
     except SwmrError as err:  # e.g. a model diverged, or the terrain is too short for the run
+        progress.close()
         raise click.ClickException(str(err)) from None
-    # numpy's max over each group: a NaN shows as NaN (pandas' max would skip it)
-    groups = table.groupby(["model", "group"], sort=False)["nrms_diff"].agg(lambda x: x.to_numpy().max()).unstack(0)
-    click.echo("largest normalized RMS difference to A, per group of channels:")
-    click.echo(groups.to_string(float_format="{:.3e}".format))
+    click.echo(console_text(table))
     _, bad = check_tolerances(table, model="C")
     for _, row in bad.iterrows():
         click.echo(f"A vs C: {row['channel']} nRMS {row['nrms_diff']:.3e} not below {row['tolerance']:.0e}")

@@ -28,12 +28,14 @@ import logging
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping
+from typing import Callable, Mapping
 
 import numpy as np
 import pandas as pd
 
 from swmr.params import WHEEL_NAMES
+from swmr.verify.channel_table import MODEL_NAMES, markdown_text
+from swmr.verify.near_zero import near_zero_columns
 
 log = logging.getLogger(__name__)
 
@@ -158,7 +160,9 @@ def compare_results(results: Mapping[str, "Result"], *, reference: str | None = 
         (RMS of the reference about its mean), ``floor`` [unit] (:data:`NRMS_FLOOR`),
         ``scale`` [unit] (what nRMS divides by: the larger of the two), ``non_finite_t``
         [s] (first time, over all rows of both results, where the channel is NaN or
-        inf; NaN if never), ``tolerance`` (A-C gate or NaN).
+        inf; NaN if never), ``tolerance`` (A-C gate or NaN), ``peer_scale`` [unit] and
+        ``near_zero`` (bool: the reference barely moves, its nRMS means little;
+        :mod:`swmr.verify.near_zero`).
     """
     names = list(results)
     reference = reference or names[0]
@@ -191,7 +195,8 @@ def compare_results(results: Mapping[str, "Result"], *, reference: str | None = 
                 "non_finite_t": _first_non_finite_t(results, (reference, other), col),
                 "tolerance": tol if tol is not None else np.nan,
             })  # fmt: skip
-    return pd.DataFrame(rows)
+    table = pd.DataFrame(rows)
+    return pd.concat([table, near_zero_columns(table)], axis=1)
 
 
 def _first_non_finite_t(results, names, col) -> float:
@@ -375,35 +380,15 @@ def plot_overlays(results: Mapping[str, "Result"], out_dir: Path) -> list[Path]:
     return paths
 
 
-def _fmt(x: float) -> str:
-    return f"{x}" if not np.isfinite(x) else f"{x:.3g}"  # nan, inf shown as such
-
-
 def report_markdown(table: pd.DataFrame, figures: list[Path], *, scenario_name: str, passed,
                     notes: str = "") -> str:
-    """The text of ``report.md``: the table first, then the verdict and the figures."""
-    models = [m for m in ("B", "C") if m in set(table["model"])]
-    head = ["channel", "unit"]
-    for m in models:
-        head += [f"A-{m} max abs", f"A-{m} nRMS"]
-    head += ["A-C tol", "A-C ok"]
+    """The text of ``report.md``: the per-channel table first (the same cells and flags as the
+    console's, :func:`swmr.verify.channel_table.markdown_text`), then the verdict and the figures."""
     lines = [f"# Verification of `{scenario_name}`: A (Pinocchio), B (paper's analytical model), C (MuJoCo)", ""]
-    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for ch, sub in table.groupby("channel", sort=False):
-        first = sub.iloc[0]
-        cells = [f"`{ch}`", first["unit"]]
-        for m in models:
-            r = sub[sub["model"] == m]
-            cells += [_fmt(r["max_abs_diff"].iloc[0]), _fmt(r["nrms_diff"].iloc[0])] if len(r) else ["", ""]
-        tol = first["tolerance"]
-        rc = sub[sub["model"] == "C"]
-        ok = "" if not np.isfinite(tol) or rc.empty else ("yes" if rc["nrms_diff"].iloc[0] < tol else "**NO**")
-        cells += [_fmt(tol) if np.isfinite(tol) else "", ok]
-        lines.append("| " + " | ".join(cells) + " |")
     lines += [
+        markdown_text(table),
         "",
-        ("nRMS = RMS(model - A) / max(RMS(A - mean(A)), floor) on A's output times, floor 1e-6 m, rad, "
-         "m/s and 1e-3 N, N m (for channels that do not move); max abs in the channel's unit."),
+        "max abs: the largest absolute difference, in the channel's unit.",
         "",
         f"**A vs C: {'PASSED' if passed else 'FAILED'}** (nRMS < 1% on base z, roll, pitch and the "
         "suspension forces; < 2% on the interaction wrenches).",
@@ -422,7 +407,13 @@ def report_markdown(table: pd.DataFrame, figures: list[Path], *, scenario_name: 
     return "\n".join(lines)
 
 
-def run_verification(scenario, out_dir, *, duration: float | None = None) -> tuple[pd.DataFrame, Verdict]:
+def model_label(name: str) -> str:
+    """How a model is named in progress lines: ``model C (MuJoCo, same force laws)``."""
+    return f"model {name} ({MODEL_NAMES[name]})" if name in MODEL_NAMES else f"model {name}"
+
+
+def run_verification(scenario, out_dir, *, duration: float | None = None,
+                     progress: Callable[[str, float | None], None] | None = None) -> tuple[pd.DataFrame, Verdict]:
     """Run A, B and C on ``scenario`` (B only with the paper's traction), write figures,
     ``comparison.csv`` and ``report.md``.
 
@@ -430,31 +421,43 @@ def run_verification(scenario, out_dir, *, duration: float | None = None) -> tup
         scenario: A :class:`~swmr.maneuver.Scenario`.
         out_dir: Directory to write into (created).
         duration: Overrides ``scenario.duration``, [s].
+        progress: Called as ``progress(label, None)`` when a model starts and
+            ``progress(label, seconds)`` when it is done (wall time [s]), in the order A, B, C;
+            ``label`` is :func:`model_label`'s. ``swmr verify sim`` prints them to stderr.
 
     Returns:
         ``(table, verdict)``: the :func:`compare_results` table (reference A) and the
         :class:`Verdict` (true when A and C agree within :data:`TOLERANCES` and every
         state and channel is finite; it names the deciding channel).
     """
+    import time
+
     from swmr.analytical import simulate_analytical
     from swmr.crosscheck.mujoco import simulate_mujoco
+    from swmr.params import ArmParams
     from swmr.simulate import simulate
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     if duration is not None:
         scenario = scenario.replace(duration=duration)
-    log.info("model A (Pinocchio)")
-    a = simulate(scenario)
-    results = {"A": a}
-    from swmr.params import ArmParams
-
-    if scenario.robot.traction == "paper" and all(isinstance(a, ArmParams) for a in scenario.robot.arms):
-        # model B is the paper's: its traction and swmr's own arms only
-        log.info("model B (analytical)")
-        results["B"] = simulate_analytical(scenario)
-    log.info("model C (MuJoCo)")
-    c = results["C"] = simulate_mujoco(scenario)
+    runs = {"A": simulate}
+    if scenario.robot.traction == "paper" and all(isinstance(arm, ArmParams) for arm in scenario.robot.arms):
+        runs["B"] = simulate_analytical  # model B is the paper's: its traction and swmr's own arms only
+    runs["C"] = simulate_mujoco
+    results = {}
+    for name, run in runs.items():
+        label = model_label(name)
+        log.info("%s: running", label)
+        if progress is not None:
+            progress(label, None)
+        start = time.perf_counter()
+        results[name] = run(scenario)
+        seconds = time.perf_counter() - start
+        log.info("%s: done in %.1f s", label, seconds)
+        if progress is not None:
+            progress(label, seconds)
+    c = results["C"]
     table = compare_results(results)
     passed = sim_verdict(table, model="C", states=non_finite_states(results))
     table.to_csv(out_dir / "comparison.csv", index=False, float_format="%.6g")
