@@ -408,3 +408,121 @@ def test_tire_force_arrows_start_at_the_contact_point_with_the_world_force():
         np.testing.assert_array_equal(p, [row[f"contact_{c}_{w}"] for c in "xyz"])
         np.testing.assert_allclose(vec * viewer.scales.tire, [row[f"tire_F{c}_{w}"] for c in "xyz"], rtol=1e-15)
     assert row["tire_Fx_FR"] < -1e4  # [N]: the locked wheels brake, the arrow leans back
+
+
+def _set_object(page: str, path: str) -> dict:
+    return next(c for c in _commands(page) if c["type"] == "set_object" and c["path"] == path)
+
+
+def _check_surface_on_grid(hm, obj: dict, x_covered: tuple[float, float], y_covered: tuple[float, float]) -> None:
+    """Every vertex of the surface sent to meshcat is a grid point of ``hm`` at its height z[i, j], and
+    every grid point of the covered rectangle is a vertex (no subsampling on these grids)."""
+    v = _vertices(obj)
+    i = np.searchsorted(hm.x, v[:, 0] - 1e-4)  # float32 vertices: x within ~2e-6 m of a grid line
+    j = np.searchsorted(hm.y, v[:, 1] - 1e-4)
+    # float32 has a 24-bit mantissa: at |x| < 64 m the rounding is below 4e-6 m, at |z| < 1 m below 6e-8 m
+    np.testing.assert_allclose(v[:, 0], hm.x[i], atol=4e-6)
+    np.testing.assert_allclose(v[:, 1], hm.y[j], atol=4e-6)
+    np.testing.assert_allclose(v[:, 2], hm.z[i, j], atol=1e-7)
+    inside_x = np.flatnonzero((hm.x >= x_covered[0]) & (hm.x <= x_covered[1]))
+    inside_y = np.flatnonzero((hm.y >= y_covered[0]) & (hm.y <= y_covered[1]))
+    drawn = set(zip(i.tolist(), j.tolist()))
+    assert {(a, b) for a in inside_x.tolist() for b in inside_y.tolist()} <= drawn
+    assert len(drawn) == len(v)  # each grid point once
+    faces = np.frombuffer(obj["object"]["geometries"][0]["data"]["index"]["array"].data, dtype="<u4")
+    assert faces.max() == len(v) - 1 and faces.size % 3 == 0
+
+
+def test_a_heightmap_is_drawn_as_its_grid_surface(paper_robot, result, tmp_path):
+    """A Heightmap terrain is one triangulated surface (not strips under the tracks) whose vertices are
+    its grid points at its heights, over the area driven (the base's x range +- 5 m at least) and across
+    the whole robot (the grid's full width here, 2 x 3 m: wider than the 3.8 m between the outer tire
+    edges). The grid is uneven in x and random in z, so a resampled or shifted surface fails."""
+    from swmr.terrain import Heightmap
+
+    rng = np.random.default_rng(7)
+    x = np.cumsum(rng.uniform(0.15, 0.45, 200)) - 10.0  # about -10 .. 50 m
+    y = np.linspace(-3.0, 3.0, 25)
+    hm = Heightmap(x, y, rng.normal(0.0, 0.05, (x.size, y.size)))
+    page = Viewer(paper_robot, hm).export_html(result, tmp_path / "hm.html").read_text()
+    assert not any(c.get("path", "").startswith("/meshcat/terrain/") and c["path"] != "/meshcat/terrain/heightmap"
+                   for c in _commands(page) if c["type"] == "set_object")
+    base_x = result.q[:, 0]
+    _check_surface_on_grid(hm, _set_object(page, "/meshcat/terrain/heightmap"),
+                           (base_x.min() - 5.0, base_x.max() + 5.0), (y[0], y[-1]))
+
+
+@pytest.mark.slow
+def test_a_2d_iso8608_road_is_drawn_as_its_grid_surface(paper_robot, result, tmp_path):
+    """ISO8608Road(surface="2d") (a Heightmap, 1 s to generate) is drawn on its grid points as well."""
+    from swmr.iso8608 import ISO8608Road
+
+    road = ISO8608Road("C", length=60.0, surface="2d", seed=3)
+    page = Viewer(paper_robot, road, forces=False).export_html(result, tmp_path / "road.html").read_text()
+    base_x = result.q[:, 0]
+    _check_surface_on_grid(road, _set_object(page, "/meshcat/terrain/heightmap"),
+                           (base_x.min() - 5.0, base_x.max() + 5.0), (road.y[0], road.y[-1]))
+
+
+def test_tip_trails_are_the_tip_frames_forward_kinematics(paper_robot, scenario, result, tmp_path):
+    """trails=True draws one line per arm whose points are Pinocchio's placement of the arm's tip frame
+    (forwardKinematics + updateFramePlacement) at the animation's samples; without it, no trail."""
+    import pinocchio as pin
+
+    page = Viewer(paper_robot, scenario.terrain, trails=True).export_html(result, tmp_path / "t.html").read_text()
+    anim = _commands(page)[-1]
+    fps = next(a["clip"]["fps"] for a in anim["animations"])
+    stride = int(round(1.0 / (fps * np.median(np.diff(result.t)))))
+    model, data = paper_robot.model, paper_robot.model.createData()
+    for arm in ("armR", "armL"):
+        frame = model.getFrameId(f"{arm}_tip")
+        expected = []
+        for q in result.q[::stride]:
+            pin.forwardKinematics(model, data, q)
+            expected.append(pin.updateFramePlacement(model, data, frame).translation.copy())
+        points = _vertices(_set_object(page, f"/meshcat/trails/{arm}"))
+        assert points.shape == (len(expected), 3)
+        np.testing.assert_allclose(points, expected, atol=4e-6)  # float32 at |x| < 64 m
+        assert np.ptp(points[:, 0]) > 5.0  # the tip travels with the base (8 m/s for 1 s)
+    assert "the trail of each arm" in page  # the legend
+    plain = Viewer(paper_robot, scenario.terrain).export_html(result, tmp_path / "p.html").read_text()
+    assert all("/trails/" not in c.get("path", "") for c in _commands(plain))
+
+
+def test_the_page_has_the_timeline_and_its_clock(paper_robot, scenario, result, tmp_path):
+    """The offline page has the scrubber and the readout, and the clock node maps animation time to the
+    result's time: the first frame at t[0], 1 simulated second per second at speed 1."""
+    page = Viewer(paper_robot, scenario.terrain).export_html(result, tmp_path / "run.html").read_text()
+    assert 'id="swmr-scrubber"' in page and 'id="swmr-time"' in page
+    props = {c["property"]: c["value"] for c in _commands(page)
+             if c["type"] == "set_property" and c["path"] == "/swmr_clock"}
+    assert props == {"swmr_t0": float(result.t[0]), "swmr_rate": 1.0}
+
+
+def test_swmr_view_draws_the_trails(result, tmp_path):
+    """`swmr view DIR --html OUT --trails` writes a page with one tip trail per arm; without it none."""
+    from swmr.cli import main
+
+    d = result.save(tmp_path / "paper")
+    out = CliRunner().invoke(main, ["view", str(d), "--html", str(tmp_path / "t.html"), "--trails"])
+    assert out.exit_code == 0, out.output
+    paths = {c.get("path") for c in _commands((tmp_path / "t.html").read_text())}
+    assert {"/meshcat/trails/armR", "/meshcat/trails/armL"} <= paths
+
+
+def test_the_package_re_exports_the_viewer():
+    """`from swmr.viz import Viewer` is the class of swmr.viz.viewer; every name of swmr.viz.__all__
+    exists; no module of the viewer imports a private name (``_x``) of another module."""
+    import ast
+
+    import swmr.viz
+    import swmr.viz.viewer
+
+    assert swmr.viz.Viewer is swmr.viz.viewer.Viewer and swmr.viz.ViewerMode is swmr.viz.viewer.ViewerMode
+    assert all(hasattr(swmr.viz, name) for name in swmr.viz.__all__)
+    root = Path(swmr.viz.__file__).parent
+    for path in [*root.glob("*.py"), root.parent / "cli" / "view_cmd.py"]:
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                private = [a.name for a in node.names if a.name.startswith("_")]
+                assert not private, f"{path.name} imports {private} from {node.module}"

@@ -50,7 +50,7 @@ def result_terrain(result, scenario_file: Path | None = None, result_dir: Path |
 
 
 def play_result(result, terrain, *, speed: float = 1.0, wait: bool = True, loop: bool = False,
-                hold: bool = True, forces: bool = True) -> None:
+                hold: bool = True, forces: bool = True, trails: bool = False) -> None:
     """Play ``result`` on a meshcat server bound to 127.0.0.1; prints its URL.
 
     Args:
@@ -61,10 +61,11 @@ def play_result(result, terrain, *, speed: float = 1.0, wait: bool = True, loop:
         loop: Play again and again (until Ctrl-C).
         hold: After playing, keep the server (and the page) alive until Ctrl-C.
         forces: Draw the force arrows.
+        trails: Draw the trail of each arm's tip.
     """
     from swmr.viz import Viewer, ViewerMode
 
-    with Viewer(result.params, terrain, mode=ViewerMode.SERVER, forces=forces) as viewer:
+    with Viewer(result.params, terrain, mode=ViewerMode.SERVER, forces=forces, trails=trails) as viewer:
         click.echo(f"meshcat viewer: {viewer.url}  (on 127.0.0.1 only; Ctrl-C to stop)")
         try:
             viewer.load(result)
@@ -92,11 +93,12 @@ def play_result(result, terrain, *, speed: float = 1.0, wait: bool = True, loop:
 @click.option("--speed", type=click.FloatRange(min=0.0, min_open=True), default=1.0, show_default=True,
               help="Playback speed (1 = real time).")
 @click.option("--no-forces", is_flag=True, help="Do not draw the force arrows.")
+@click.option("--trails", is_flag=True, help="Draw the trail of each arm's tip over the run.")
 @click.option("--no-wait", is_flag=True, help="Play at once, without waiting for a browser.")
 @click.option("--once", is_flag=True, help="Exit after playing once (default: keep the page up until Ctrl-C).")
 @click.option("--loop", is_flag=True, help="Play again and again until Ctrl-C.")
 def view_cmd(result_dir: Path, html_path: Path | None, scenario_file: Path | None, speed: float,
-             no_forces: bool, no_wait: bool, once: bool, loop: bool) -> None:
+             no_forces: bool, trails: bool, no_wait: bool, once: bool, loop: bool) -> None:
     """Play the result saved in RESULT_DIR (by `swmr simulate`) in the browser, or write --html."""
     from swmr.errors import SwmrError
     from swmr.result import Result
@@ -114,8 +116,8 @@ def view_cmd(result_dir: Path, html_path: Path | None, scenario_file: Path | Non
     click.echo(f"{result_dir}: scenario {result.scenario_name}, {len(result)} samples, "
                f"{result.t[-1] - result.t[0]:.2f} s; terrain: {where}")
     if html_path is not None:
-        path = Viewer(result.params, terrain, forces=not no_forces).export_html(result, html_path)
+        path = Viewer(result.params, terrain, forces=not no_forces, trails=trails).export_html(result, html_path)
         click.echo(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB); open it in a browser, no server needed")
         return
     play_result(result, terrain, speed=speed, wait=not no_wait, loop=loop, hold=not (once or loop),
-                forces=not no_forces)
+                forces=not no_forces, trails=trails)
