@@ -131,7 +131,10 @@ def wrench_cmd(n_states: int, seed: int, result_dir: Path | None, tolerance: flo
 def sim_cmd(scenario_file: Path | None, out_dir: Path | None, duration: float | None):
     """The whole simulation three ways: A (Pinocchio), B (the paper's analytical model), C (MuJoCo).
 
-    Runs SCENARIO_FILE (default: the paper's manoeuvre), writes overlay figures,
+    C has the same force laws as A in a second engine (an independent integrator and
+    multibody code, not independent physics). Runs SCENARIO_FILE (default: the paper's
+    manoeuvre) with a progress line per model on stderr, prints the per-channel table
+    (each nRMS's normalizer; near-zero channels flagged), writes overlay figures,
     comparison.csv and report.md, and exits with status 1 if A and C differ by more
     than 1% normalized RMS on base z, roll, pitch and the suspension forces, or 2% on
     the interaction wrenches.

@@ -1,9 +1,9 @@
-"""Independent cross-checks of the whole simulation.
+"""Cross-checks of the whole simulation in a second engine.
 
 - :mod:`swmr.crosscheck.mujoco`: the same robot in MuJoCo (model C), MJCF generated
   from the same :class:`~swmr.params.RobotParams`, the same force laws, stepped by
-  MuJoCo's own RK4. Needs the ``[mujoco]`` extra; importing this package does not
-  import MuJoCo.
+  MuJoCo's own RK4: an independent integrator and multibody code, not independent
+  physics. Needs the ``[mujoco]`` extra; importing this package does not import MuJoCo.
 
 The paper's own analytical model (model B) is :mod:`swmr.analytical`.
 """

@@ -1,4 +1,5 @@
-"""Model C: the same robot in MuJoCo, an independent engine.
+"""Model C: the same robot and the same force laws in MuJoCo, a second engine (an independent
+integrator and multibody code, not independent physics).
 
 The MJCF is generated from the same :class:`~swmr.params.RobotParams` as the
 Pinocchio model (:func:`mjcf_string`; never kept by hand): a free joint for the
