@@ -1,0 +1,275 @@
+"""The figures of ``swmr simulate`` (swmr.plots): joints named by role (ArmParams.joint_labels),
+legends that hide no curve, the wrench frame in the titles, the suspension-travel and wheel-height
+figures (their curves are the table's columns, their shading the contact flag's runs), and no
+switch of the user's matplotlib backend on import."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.metadata
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from swmr.errors import ParameterError
+from swmr.maneuver import Scenario
+from swmr.params import PAPER, WHEEL_NAMES, ArmParams, JointType, puma_arm
+from swmr.params_io import params_from_dict, params_to_dict
+from swmr.plots import (
+    WRENCH_FRAME,
+    response_figures,
+    suspension_travel_figure,
+    wheel_height_figure,
+)
+from swmr.scenario_file import load_scenario
+from swmr.simulate import simulate
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+UR5 = (importlib.metadata.distribution("example-robot-data").locate_file(
+    "cmeel.prefix/share/example-robot-data/robots") / "ur_description/urdf/ur5_robot.urdf")
+
+
+# --- joint_labels ---------------------------------------------------------------------------------
+
+
+def test_the_paper_arms_are_waist_shoulder_elbow():
+    assert [a.joint_labels for a in PAPER.arms] == [("waist", "shoulder", "elbow")] * 2
+    assert puma_arm("x", (0.0, 0.0, 0.0)).joint_labels == ("waist", "shoulder", "elbow")
+
+
+@pytest.mark.parametrize("arm, labels", [
+    (dict(link_masses=(1.0, 1.0), link_lengths=(1.0, 1.0)), ("joint1", "joint2")),  # 2 joints: no PUMA
+    (dict(link_masses=(1.0,) * 3, link_lengths=(1.0,) * 3,  # a prismatic joint: no PUMA
+          joint_types=("revolute", "prismatic", "revolute")), ("joint1", "joint2", "joint3")),
+    (dict(link_masses=(1.0,) * 3, link_lengths=(1.0,) * 3,  # three parallel axes (a planar arm): no waist
+          joint_axes=((0.0, 0.0, 1.0),) * 3), ("joint1", "joint2", "joint3")),
+    (dict(link_masses=(1.0,) * 3, link_lengths=(1.0,) * 3,  # a PUMA with its shoulder about +x
+          joint_axes=((0.0, 0.0, -1.0), (1.0, 0.0, 0.0), (-1.0, 0.0, 0.0))), ("waist", "shoulder", "elbow")),
+])
+def test_default_labels_of_other_arms(arm, labels):
+    assert ArmParams(name="a", mount=(0.0, 0.0, 0.0), **arm).joint_labels == labels
+
+
+@pytest.mark.parametrize("labels, field, why", [
+    (("waist", "shoulder"), "joint_labels", "must have 3 entries, got 2"),
+    (("waist", "", "elbow"), "joint_labels[1]", "must be a non-empty string"),
+    (("waist", "  ", "elbow"), "joint_labels[1]", "must be a non-empty string"),
+    (("waist", 2, "elbow"), "joint_labels[1]", "must be a non-empty string"),
+    (("waist", "elbow", "elbow"), "joint_labels", "must be distinct: entries 1 and 2 are 'elbow'"),
+    ("waist", "joint_labels", "must be a sequence"),
+])
+def test_bad_labels_are_refused_naming_the_entry(labels, field, why):
+    with pytest.raises(ParameterError) as err:
+        dataclasses.replace(PAPER.arms[0], joint_labels=labels)
+    assert err.value.field == field and why in str(err.value)
+
+
+def test_labels_round_trip_through_the_params_files_and_old_files_load():
+    arm = dataclasses.replace(PAPER.arms[0], joint_labels=("yaw", "lift", "reach"))
+    robot = dataclasses.replace(PAPER, arms=(arm, PAPER.arms[1]))
+    data = json.loads(json.dumps(params_to_dict(robot)))  # as robot.json stores it
+    assert data["arms"][0]["joint_labels"] == ["yaw", "lift", "reach"]
+    assert params_from_dict(data) == robot
+    for a in data["arms"]:  # a file written before joint_labels existed
+        del a["joint_labels"]
+    assert [a.joint_labels for a in params_from_dict(data).arms] == [("waist", "shoulder", "elbow")] * 2
+
+
+def test_labels_in_a_scenario_file_and_a_urdf_arm_default(tmp_path):
+    """``joint_labels`` of a ``[[robot.arms]]`` table, for swmr's own arm and a URDF one; the URDF
+    arm's default is the file's joint names (ur5_robot.urdf's, proximal first)."""
+    path = tmp_path / "s.toml"
+    path.write_text(
+        '[[robot.arms]]\nname = "armP"\nmount = [-1.5, -0.9, 0.5]\nlink_masses = [900.0, 600.0]\n'
+        'link_lengths = [0.8, 3.0]\njoint_labels = ["turret", "boom"]\n'
+        f'[[robot.arms]]\nname = "ur5"\nurdf = "{UR5}"\nroot = "base_link"\ntip = "tool0"\nmount = [1.0, 0.0, 0.5]\n')
+    armP, ur5 = load_scenario(path).robot.arms
+    assert armP.joint_labels == ("turret", "boom")
+    assert ur5.joint_labels == ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
+                                "wrist_1_joint", "wrist_2_joint", "wrist_3_joint")
+    assert params_from_dict(params_to_dict(load_scenario(path).robot)).arms == (armP, ur5)
+    path.write_text(path.read_text().replace('joint_labels = ["turret", "boom"]', 'joint_labels = ["turret"]'))
+    with pytest.raises(ParameterError, match=r"arms\[0\]\.joint_labels"):
+        load_scenario(path)
+
+
+# --- the response figures -------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def paper_run(paper_robot):
+    """0.3 s of the paper's run (30 output samples), the compiled engine."""
+    return simulate(Scenario.paper(), duration=0.3, robot=paper_robot)
+
+
+@pytest.fixture(scope="module")
+def figures(paper_run):
+    labels = {a.name: a.joint_labels for a in PAPER.arms}
+    return response_figures(paper_run.df, PAPER.arm_names, labels)
+
+
+def _legend_texts(ax) -> list[str]:
+    legend = ax.get_legend()
+    return [] if legend is None else [t.get_text() for t in legend.get_texts()]
+
+
+def test_arm_legends_name_the_joints_by_role(figures):
+    axes = figures["arms.png"].axes
+    for arm in PAPER.arm_names:
+        for what in ("joint angles", "joint torques"):
+            (ax,) = [a for a in axes if a.get_title() == f"{arm} {what}"]
+            assert _legend_texts(ax) == [f"{arm} waist", f"{arm} shoulder", f"{arm} elbow"]
+
+
+def test_arm_curves_are_the_joint_columns_by_label(paper_run, figures):
+    """Each labelled curve is its own column: ``armR shoulder`` is ``armR_q2`` [deg] and
+    ``armR_tau2`` [kN m] (exact: the same numpy conversion of the same floats)."""
+    df = paper_run.df
+    axes = {a.get_title(): a for a in figures["arms.png"].axes}
+    for arm in PAPER.arm_names:
+        for j, label in enumerate(("waist", "shoulder", "elbow")):
+            (q,) = [ln for ln in axes[f"{arm} joint angles"].get_lines() if ln.get_label() == f"{arm} {label}"]
+            (tau,) = [ln for ln in axes[f"{arm} joint torques"].get_lines() if ln.get_label() == f"{arm} {label}"]
+            np.testing.assert_array_equal(q.get_ydata(), np.degrees(df[f"{arm}_q{j + 1}"].to_numpy()))
+            np.testing.assert_array_equal(tau.get_ydata(), df[f"{arm}_tau{j + 1}"].to_numpy() / 1e3)
+
+
+@pytest.mark.slow  # renders 4 figures: about 1 s
+def test_legends_are_outside_the_axes_and_inside_the_figure(figures):
+    """No legend overlaps its axes (so it hides no curve), and none is cut off by the figure's edge:
+    the rendered bounding boxes, in pixels."""
+    n = 0
+    for name, fig in figures.items():
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        for ax in fig.axes:
+            legend = ax.get_legend()
+            if legend is None:
+                continue
+            n += 1
+            box, frame = legend.get_window_extent(renderer), ax.get_window_extent(renderer)
+            assert box.x0 >= frame.x1, (name, ax.get_title())
+            assert fig.bbox.x0 <= box.x0 and box.x1 <= fig.bbox.x1 and fig.bbox.y0 <= box.y0 and box.y1 <= fig.bbox.y1
+    assert n == 2 + 4 + 4  # wheel forces 2, arms 2 x 2, wrench 2 x 2
+
+
+def test_wrench_titles_name_the_frame(figures):
+    fig = figures["interaction_wrench.png"]
+    assert WRENCH_FRAME == "world frame, at joint 1"  # README: world frame, about joint 1
+    assert WRENCH_FRAME in fig.get_suptitle()
+    titles = [a.get_title() for a in fig.axes]
+    assert len(titles) == 4 and all(WRENCH_FRAME in t for t in titles)
+
+
+# --- suspension travel, wheel height ---------------------------------------------------------------
+
+
+@pytest.mark.slow  # writes the 8 PNG files: 2-5 s
+def test_simulate_writes_the_new_figures(paper_run, tmp_path):
+    from swmr.cli.simulate_cmd import _figures
+
+    paths = _figures(paper_run.df, Scenario.paper(), tmp_path, paper_run.info)
+    names = {p.name for p in paths}
+    assert {"suspension_travel.png", "wheel_height.png", "arms.png", "interaction_wrench.png"} <= names
+    for p in paths:
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000
+
+
+def test_suspension_travel_curves_are_the_columns(paper_run):
+    df = paper_run.df
+    fig = suspension_travel_figure(df, PAPER.suspension_stroke)
+    assert len(fig.axes) == 4
+    for ax, w in zip(fig.axes, WHEEL_NAMES):
+        (line,) = [ln for ln in ax.get_lines() if ln.get_label() == f"susp_travel_{w}"]
+        np.testing.assert_array_equal(line.get_xdata(), df["t"].to_numpy())
+        np.testing.assert_array_equal(line.get_ydata(), df[f"susp_travel_{w}"].to_numpy())
+        assert ax.get_title().startswith(f"{w} suspension travel") and "stroke 0.5 m" in ax.get_title()
+
+
+def test_wheel_height_curves_are_the_columns(paper_run):
+    df = paper_run.df
+    r = PAPER.wheel.radius
+    fig = wheel_height_figure(df, r)
+    for ax, w in zip(fig.axes, WHEEL_NAMES):
+        lines = {ln.get_label(): ln for ln in ax.get_lines()}
+        np.testing.assert_array_equal(lines[f"wheel_z_{w} (centre)"].get_ydata(), df[f"wheel_z_{w}"].to_numpy())
+        np.testing.assert_array_equal(lines[f"terrain_{w}"].get_ydata(), df[f"terrain_{w}"].to_numpy())
+        np.testing.assert_array_equal(lines["wheel bottom"].get_ydata(), df[f"wheel_z_{w}"].to_numpy() - r)
+
+
+def _spans(ax, gid: str) -> list[list[float]]:
+    """The x extents [s] of the axes' shading patches with gid ``gid``, in time order."""
+    return sorted([p.get_x(), p.get_x() + p.get_width()] for p in ax.patches if p.get_gid() == gid)
+
+
+def _zero_runs(t: np.ndarray, flag: np.ndarray) -> list[list[float]]:
+    """The intervals where ``flag`` is 0, counted sample by sample: from the first 0 to the next 1
+    (or the last sample). Independent of swmr.plots.runs."""
+    out, start = [], None
+    for k, f in enumerate(flag):
+        if f == 0.0 and start is None:
+            start = k
+        elif f == 1.0 and start is not None:
+            out.append([t[start], t[k]])
+            start = None
+    if start is not None:
+        out.append([t[start], t[-1]])
+    return out
+
+
+def test_wheel_height_shading_on_a_synthetic_table():
+    """Shading from the contact flag alone: a wheel in the air at samples 2-3 and from 7 to the end."""
+    t = np.arange(10) * 0.1
+    df = pd.DataFrame({"t": t})
+    for w in WHEEL_NAMES:
+        df[f"wheel_z_{w}"], df[f"terrain_{w}"], df[f"contact_{w}"] = 0.5 + 0.01 * t, 0.0 * t, 1.0
+    df["contact_BL"] = [1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0]
+    fig = wheel_height_figure(df)
+    bl = fig.axes[WHEEL_NAMES.index("BL")]
+    assert _spans(bl, "lift-off BL") == [[t[2], t[4]], [t[7], t[9]]]
+    assert _spans(bl, "contact BL") == [[t[0], t[2]], [t[4], t[7]]]
+    assert _spans(fig.axes[0], "lift-off FR") == [] and _spans(fig.axes[0], "contact FR") == [[t[0], t[9]]]
+    assert "2 lift-off(s), 0.4 s in the air" in bl.get_title()
+
+
+@pytest.mark.slow  # 7 s of the tip-over scenario: about 1 s
+def test_lift_off_shading_is_where_the_contact_flag_is_zero(paper_robot):
+    """scenarios/tipover.toml up to 7 s: BR lifts off and lands again (6.29 to 6.56 s), FL and BL
+    lift off for good (from 6.63 and 6.58 s). Each wheel's red spans are exactly the runs of
+    ``contact_W == 0``; FR never leaves the ground."""
+    df = simulate(load_scenario(SCENARIOS / "tipover.toml"), duration=7.0, robot=paper_robot).df
+    t = df["t"].to_numpy()
+    fig = wheel_height_figure(df, PAPER.wheel.radius)
+    found = {}
+    for ax, w in zip(fig.axes, WHEEL_NAMES):
+        expected = _zero_runs(t, df[f"contact_{w}"].to_numpy())
+        assert _spans(ax, f"lift-off {w}") == expected
+        found[w] = expected
+    assert found["FR"] == [] and len(found["BR"]) == 1 and found["BR"][0][1] < t[-1]
+    assert found["FL"] and found["BL"] and found["FL"][-1][1] == found["BL"][-1][1] == t[-1]
+
+
+# --- the user's backend ---------------------------------------------------------------------------
+
+
+@pytest.mark.slow  # a subprocess importing swmr
+def test_importing_swmr_leaves_the_matplotlib_backend_alone(tmp_path):
+    """With the svg backend chosen (as a notebook chooses its own), importing swmr and its figure
+    modules and writing a figure leaves the backend svg, and never imports pyplot."""
+    code = (
+        "import sys, matplotlib\n"
+        "import swmr, swmr.plots, swmr.sweep_report, swmr.cli.simulate_cmd\n"
+        "from swmr.plots import new_figure, save_figure\n"
+        "fig = new_figure(2, 2); fig.subplots().plot([0, 1])\n"
+        f"save_figure(fig, {str(tmp_path / 'x.png')!r})\n"
+        "print(matplotlib.get_backend(), 'matplotlib.pyplot' in sys.modules)\n"
+    )
+    env = {"MPLBACKEND": "svg", "PATH": "/usr/bin:/bin"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["svg", "False"]
+    assert (tmp_path / "x.png").read_bytes()[:4] == b"\x89PNG"
