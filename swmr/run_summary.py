@@ -31,14 +31,14 @@ from swmr.params import WHEEL_NAMES
 RELATIVE_NOISE = 1e-9
 """The noise floor of a channel, relative to its physical scale (:func:`noise_floor`).
 
-Rounding in float64 is 1.1e-16 of a value. A computed channel carries the rounding of the
-operations that made it, amplified by the conditioning of the solves (the mass matrix of the paper
-robot: a condition number of order 1e4, heavy base and light links) and accumulated over the steps
-(a random walk, sqrt(N): about 100 for the 1e4 steps of a long run): 1.1e-16 x 1e4 x 100 = 1e-10 of
-the scale, ten times below this floor. What the summary is read for -- a 1 um height change of a
-1 m robot (1e-6), a 1 N force on a 60 kN tire (2e-5), a 1 mdeg roll (1.7e-5 rad) -- is three
-decades and more above it. A channel that is zero in exact arithmetic (the roll of a symmetric robot
-at rest, 1e-31 rad in the paper run's first sample) is therefore printed 0, and a real small value is not.
+Rounding in float64 is 1.1e-16 of a value; the steps of a run add it up (a random walk, and the
+solves amplify it by their conditioning). Measured on the paper robot at rest on flat ground for
+20 s (4000 steps, ``tests.helpers.at_rest_scenario``): the base z moves by 2.2e-16 m (one ulp of its
+1.285 m), a suspension force by 8e-10 N of its 66 kN (1.2e-14), and the roll, zero in exact
+arithmetic (a symmetric robot), reads up to 4e-29 rad. This floor is five decades above such
+noise, and three decades and more below what the summary is read for -- a 1 um height change of
+a 1 m robot (1e-6), a 1 N force on a 60 kN tire (2e-5), a 1 mdeg roll (1.7e-5 rad). A channel that
+is zero in exact arithmetic therefore prints 0, and a real small value does not.
 """
 
 GRAVITY = 9.81
@@ -230,7 +230,7 @@ def warning_lines(checks: list[dict]) -> list[str]:
             if c["name"] == "wheel_lift_off":
                 lines.append(f"warning: wheel {w} left the ground {when}")
             elif c["name"] == "suspension_stroke":
-                side = "" if x is None else (f"; {'compressed' if x > 0 else 'extended'} to {abs(x):.4g} m")
+                side = "" if x is None else f"; travel {x:.4g} m at most ({'compressed' if x > 0 else 'extended'})"
                 lines.append(f"warning: suspension {w} reached its stroke (on its bump stop) {when}{side}")
             elif c["name"] == "suspension_pull":
                 most = "" if x is None else f"; down to {1e-3 * x:.4g} kN"
