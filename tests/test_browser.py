@@ -12,6 +12,7 @@ import functools
 import http.server
 import os
 import subprocess
+import sys
 import threading
 from pathlib import Path
 
@@ -194,3 +195,127 @@ def test_the_ur5_meshes_are_drawn(site, tmp_path):
     assert js_errors(console) == []
     assert any(g.meshPath.endswith((".dae", ".stl", ".obj")) for g in
                Viewer(dataclasses.replace(PAPER, arms=(ur5,)))._viz.visual_model.geometryObjects)
+
+
+class DevTools:
+    """Headless Chromium on a page, driven over the DevTools protocol in real time (through
+    ``--remote-debugging-pipe``: JSON messages ending in NUL on file descriptors 3 and 4, no socket):
+    ``--virtual-time-budget`` runs timers but only a few animation frames, so it cannot show an
+    animation playing. Use as a context manager; :meth:`evaluate` returns a JavaScript value."""
+
+    def __init__(self, url: str, profile: Path):
+        self.url, self.profile = url, profile
+        self.next_id, self.buffer = 0, b""
+
+    def __enter__(self) -> "DevTools":
+        import time
+
+        to_r, self.to_w = os.pipe()
+        self.from_r, from_w = os.pipe()
+        args = ["--headless", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+                "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run",
+                "--remote-debugging-pipe", f"--user-data-dir={self.profile}",
+                f"--window-size={WINDOW[0]},{WINDOW[1]}", self.url]  # fmt: skip
+        # a small Python exec puts our pipe ends on the descriptors 3 (commands in) and 4 (replies out)
+        # (dash's redirections take one-digit descriptors only), then becomes chromium
+        exec_on_3_4 = ("import os, sys; os.dup2(int(sys.argv[1]), 3); os.dup2(int(sys.argv[2]), 4); "
+                       "os.execv(sys.argv[3], sys.argv[3:])")
+        self.proc = subprocess.Popen([sys.executable, "-c", exec_on_3_4, str(to_r), str(from_w), str(CHROMIUM), *args], pass_fds=(to_r, from_w),
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        os.close(to_r)
+        os.close(from_w)
+        deadline = time.monotonic() + 60
+        while True:
+            pages = [t for t in self.call("Target.getTargets")["targetInfos"] if t["type"] == "page"]
+            if pages:
+                break
+            assert time.monotonic() < deadline, "chromium opened no page"
+            time.sleep(0.1)
+        self.session = self.call("Target.attachToTarget", targetId=pages[0]["targetId"], flatten=True)["sessionId"]
+        return self
+
+    def call(self, method: str, session: str | None = None, **params) -> dict:
+        import json
+
+        self.next_id += 1
+        message = {"id": self.next_id, "method": method, "params": params}
+        if session is not None:
+            message["sessionId"] = session
+        os.write(self.to_w, json.dumps(message).encode() + b"\0")
+        while True:
+            while b"\0" not in self.buffer:
+                chunk = os.read(self.from_r, 1 << 16)
+                assert chunk, "chromium closed the DevTools pipe"
+                self.buffer += chunk
+            raw, self.buffer = self.buffer.split(b"\0", 1)
+            reply = json.loads(raw)
+            if reply.get("id") == self.next_id:
+                assert "error" not in reply, reply
+                return reply["result"]
+
+    def evaluate(self, expression: str):
+        result = self.call("Runtime.evaluate", self.session, expression=expression, returnByValue=True)
+        assert "exceptionDetails" not in result, result
+        return result["result"].get("value")
+
+    def __exit__(self, *exc) -> None:
+        os.close(self.to_w)  # chromium exits when its command pipe closes; terminate in case it does not
+        self.proc.terminate()
+        try:
+            self.proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        os.close(self.from_r)
+
+
+_READ = """(function () {
+  var s = document.getElementById("swmr-scrubber"), r = document.getElementById("swmr-time");
+  return {scrubber: !!s && getComputedStyle(s.parentElement).display !== "none",
+          value: s ? Number(s.value) : null, readout: r ? r.textContent : null, playing: viewer.animator.playing};
+})()"""
+_SCRUB = """(function () {
+  var s = document.getElementById("swmr-scrubber");
+  s.value = "0.25"; s.dispatchEvent(new Event("input", {bubbles: true}));
+  return true;
+})()"""
+
+
+def _readout_seconds(state: dict) -> float:
+    import re
+
+    m = re.fullmatch(r"t = (-?[0-9]+\.[0-9]{3}) s", state["readout"] or "")
+    assert m, state
+    return float(m.group(1))
+
+
+def test_the_timeline_shows_the_simulated_time_and_scrubs(site, tmp_path, paper_robot):
+    """The exported page shows a scrubber and a time readout (``t = 1.234 s``); the readout grows as the
+    animation plays (read twice, 1 s apart in real time, while the 3 s run plays), and moving the
+    scrubber to 0.25 s shows t = 0.250 s, pauses there and stays (read again 0.5 s later)."""
+    import time
+
+    root, base = site
+    sc = Scenario.paper()
+    result = simulate(sc.replace(maneuver=dataclasses.replace(sc.maneuver, speed=SpeedProfile.constant(8.0, 8.0))),
+                      duration=3.0, robot=paper_robot)
+    Viewer(paper_robot, sc.terrain).export_html(result, root / "timeline.html", loop=True)
+    with DevTools(f"{base}/timeline.html", tmp_path / "profile") as page:
+        deadline = time.monotonic() + 60
+        while not (page.evaluate("typeof viewer !== 'undefined' && viewer.animator.duration > 0") or False):
+            assert time.monotonic() < deadline, "the animation never loaded"
+            time.sleep(0.2)
+        first = page.evaluate(_READ)
+        time.sleep(1.0)
+        second = page.evaluate(_READ)
+        assert first["scrubber"] and second["scrubber"] and first["playing"], (first, second)
+        t1, t2 = _readout_seconds(first), _readout_seconds(second)
+        # real-time playback: about 1 s apart (less if swiftshader skips frames; looping wraps at 3 s)
+        assert 0.3 < (t2 - t1) % 3.0 < 1.7, (first, second)
+        print(f"readout {t1:.3f} s, 1 s later {t2:.3f} s")
+        assert page.evaluate(_SCRUB)
+        scrubbed = page.evaluate(_READ)
+        time.sleep(0.5)
+        later = page.evaluate(_READ)
+    assert _readout_seconds(scrubbed) == 0.25 and scrubbed["value"] == 0.25 and not scrubbed["playing"], scrubbed
+    assert _readout_seconds(later) == 0.25, later  # paused where the scrubber put it
