@@ -74,8 +74,11 @@ def test_dt_floor():
 
 
 def test_output_samples_are_bounded_by_memory():
-    """A run whose samples would not fit OUTPUT_MEMORY_BUDGET is refused with the sizes."""
-    with pytest.raises(ParameterError, match=r"^output_dt = 0.005 gives 2e\+07 output samples of 92 values .* 44.2 GB"):
+    """A run whose samples would not fit OUTPUT_MEMORY_BUDGET is refused with the sizes.
+
+    104 values per recorded sample of the paper robot: 92 before issue 15, and per wheel its tire
+    deflection and wheel-centre x, y (the sources of the tire_deflection_W and contact_x/y_W columns)."""
+    with pytest.raises(ParameterError, match=r"^output_dt = 0.005 gives 2e\+07 output samples of 104 values .* 49.9 GB"):
         Scenario(duration=1e5, output_dt=0.005)
 
 
