@@ -136,3 +136,21 @@ def test_model_command_reads_a_scenario(tmp_path):
     path.write_text("[robot.base]\nmass = 20000.0\n")
     data = json.loads(CliRunner().invoke(main, ["model", str(path), "--json"]).output)
     assert data["total_mass"] == 29_436.0
+
+
+def test_view_with_trails_plays_the_result_with_the_tip_trails(tmp_path, monkeypatch):
+    """`swmr simulate --view --trails` plays the saved result with trails; --trails alone is refused."""
+    import swmr.cli.view_cmd as view_cmd
+
+    played = []
+    monkeypatch.setattr(view_cmd, "play_result", lambda result, terrain, **kw: played.append((result, kw)))
+    out = tmp_path / "out"
+    res = CliRunner().invoke(main, ["simulate", "--duration", "0.05", "--no-plot", "--out", str(out),
+                                    "--view", "--trails"])
+    assert res.exit_code == 0, res.output
+    assert len(played) == 1 and played[0][1] == {"trails": True}
+    assert len(played[0][0].t) == len(Result.load(out).t)
+    res = CliRunner().invoke(main, ["simulate", "--duration", "0.05", "--no-plot", "--out", str(tmp_path / "o2"),
+                                    "--trails"])
+    assert res.exit_code == 2 and "--trails draws in the viewer" in res.output
+    assert not (tmp_path / "o2").exists()

@@ -87,8 +87,11 @@ def _figures(table, scenario, folder: Path, info: dict | None = None) -> list[Pa
 @click.option("--format", "fmt", type=click.Choice(["csv", "parquet"]), default="csv", show_default=True)
 @click.option("--no-plot", is_flag=True, help="Do not write the PNG figures.")
 @click.option("--view", is_flag=True, help="Play the result in the meshcat viewer at the end.")
-def simulate_cmd(scenario_file, duration, dt, rtol, out_dir, fmt, no_plot, view):
+@click.option("--trails", is_flag=True, help="With --view: draw the trail of each arm's tip.")
+def simulate_cmd(scenario_file, duration, dt, rtol, out_dir, fmt, no_plot, view, trails):
     """Simulate SCENARIO_FILE (a TOML file; default: the paper's benchmark)."""
+    if trails and not view:
+        raise click.UsageError("--trails draws in the viewer: give --view with it")
     from swmr.errors import PhysicallyInvalid, ResultFileError, SimulationDiverged, SimulationInterrupted, SwmrError
     from swmr.maneuver import Scenario
     from swmr.result_writer import ResultWriter
@@ -201,4 +204,4 @@ def simulate_cmd(scenario_file, duration, dt, rtol, out_dir, fmt, no_plot, view)
         from swmr.cli.view_cmd import play_result  # provided by the viewer module
         from swmr.result import Result
 
-        play_result(Result.load(final), scenario.terrain)
+        play_result(Result.load(final), scenario.terrain, trails=trails)
