@@ -273,3 +273,27 @@ def test_importing_swmr_leaves_the_matplotlib_backend_alone(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["svg", "False"]
     assert (tmp_path / "x.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_no_module_switches_the_backend_or_uses_pyplot():
+    """Every figure of the package (simulate's, the tilt table's, verify's, the sweep report's) is
+    built on its own canvas (swmr.plots.new_figure): no module calls matplotlib.use or imports pyplot,
+    whose global state is the user's."""
+    import ast
+
+    import swmr
+
+    offenders = []
+    for path in sorted(Path(swmr.__file__).parent.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+            elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "use"
+                  and isinstance(node.func.value, ast.Name) and node.func.value.id == "matplotlib"):
+                names = ["matplotlib.use"]
+            offenders += [f"{path.name}:{node.lineno} {n}" for n in names
+                          if n in ("matplotlib.pyplot", "matplotlib.use")]
+    assert offenders == []

@@ -513,14 +513,12 @@ def _secant_zero(points: list[dict], value) -> float:
 def plot_tilt(result: TiltResult, path) -> Path:
     """Tire forces [kN] and the measures (each divided by its value at tilt 0) against the tilt
     [deg], with the tire-force crossing and the rigid estimate marked; a PNG at ``path``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from swmr.plots import new_figure, save_figure  # its own canvas: the user's pyplot backend is left alone
 
     path = Path(path)
     t = result.angles_deg
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    fig = new_figure(8, 7)
+    ax1, ax2 = fig.subplots(2, 1, sharex=True)
     for i, w in enumerate(WHEEL_NAMES):
         style = "--" if w in result.uphill_wheels else "-"
         ax1.plot(t, result.tire_forces[:, i] / 1e3, style, label=f"tire {w}" + (" (uphill)" if style == "--" else ""))
@@ -540,7 +538,4 @@ def plot_tilt(result: TiltResult, path) -> Path:
         ax.axvline(result.rigid_deg, color="gray", ls=":", label=f"rigid atan(d/h): {result.rigid_deg:.3f} deg")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=110)

@@ -332,15 +332,13 @@ _SCALE = {"N": (1e-3, "kN"), "N m": (1e-3, "kN m"), "rad": (np.degrees(1.0), "de
 
 
 def _figure(tables, chans, title, path):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from swmr.plots import new_figure, save_figure  # its own canvas: the user's pyplot backend is left alone
 
     n = len(chans)
     ncol = 2 if n > 3 else 1
     nrow = (n + ncol - 1) // ncol
-    fig, axes = plt.subplots(nrow, ncol, figsize=(6.5 * ncol, 2.3 * nrow + 0.6), sharex=True, squeeze=False)
+    fig = new_figure(6.5 * ncol, 2.3 * nrow + 0.6)
+    axes = fig.subplots(nrow, ncol, sharex=True, squeeze=False)
     for ax, (col, _, unit) in zip(axes.flat, chans):
         scale, shown = _SCALE.get(unit, (1.0, unit))
         for name, df in tables.items():
@@ -354,10 +352,7 @@ def _figure(tables, chans, title, path):
         ax.set_xlabel("t [s]")
     axes.flat[0].legend(fontsize=7)
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=100)
 
 
 def plot_overlays(results: Mapping[str, "Result"], out_dir: Path) -> list[Path]:  # noqa: F821
