@@ -43,7 +43,7 @@ REQUIRED = object()
 class Prose(str):
     """A default told in words (``"the file's name"``), not a TOML value."""
 
-PENDING = frozenset({"base_points", "robot.arms.joint_labels"})
+PENDING = frozenset({"top.base_points", "base_points.<name>", "robot.arms.joint_labels"})
 """Keys documented ahead of the loader: the ``[base_points]`` table (issue 15, Deliver 1) and the
 arms' ``joint_labels`` (Deliver 3), added by other branches. Until they merge the loader does not
 accept them and their examples are not loaded; once merged they are checked like every other key."""
@@ -160,7 +160,8 @@ def _top() -> TableDoc:
         KeyDoc("terrain", "table", "", Prose("the paper's terrain"),
                "The ground: `[terrain]` with a `kind` (below). Default: the paper's two-track "
                "terrain; flat ground (mu 0.8) for a standard manoeuvre."),
-        KeyDoc("speed", "table", "", Prose(f"{toml_value(SpeedProfile().speeds[0])} m/s constant"), "`[speed]`: the speed profile of the straight manoeuvre."),
+        KeyDoc("speed", "table", "", Prose(f"{toml_value(SpeedProfile().speeds[0])} m/s constant"),
+               "`[speed]`: the speed profile of the straight manoeuvre."),
         KeyDoc("keeper", "table", "", Prose("the paper's gains"),
                "`[keeper]`: the course keeper of the straight manoeuvre (paper traction)."),
         KeyDoc("arms", "array of tables", "", Prose("arms at rest"),
@@ -206,7 +207,8 @@ def _terrain_tables() -> list[TableDoc]:
                      "The paper's Fig. 6: a profile per track (`[terrain.right]`, `[terrain.left]`, "
                      "below), blended smoothly across the middle.", (
         kind("paper"),
-        KeyDoc("right", "table", "", Prose("see below"), "`[terrain.right]`: the track under the right wheels (y < 0)."),
+        KeyDoc("right", "table", "", Prose("see below"),
+               "`[terrain.right]`: the track under the right wheels (y < 0)."),
         KeyDoc("left", "table", "", Prose("see below"), "`[terrain.left]`: the track under the left wheels (y > 0)."),
         KeyDoc("blend", "float", "m", terrain.blend, "Width of the quintic blend in y between the tracks, > 0."),
         KeyDoc(*_MU),
@@ -530,9 +532,11 @@ def _robot_tables() -> list[TableDoc]:
                        "given replaces that part, the rest stays the paper's (a standard manoeuvre starts from "
                        "the paper's robot on tire traction). `robot = \"paper\"` (the default) changes nothing. "
                        "Defaults below are the paper robot's.", tuple(top),
-                       '[robot]\nname = "heavier"\ngravity = 9.81\ntraction = "paper"\n\n[robot.base]\nmass = 20000.0\n')]
+                       '[robot]\nname = "heavier"\ngravity = 9.81\ntraction = "paper"\n\n'
+                       '[robot.base]\nmass = 20000.0\n')]
     examples = {
-        "base": "mass = 18000.0\nsize = [6.0, 3.0, 1.0]\ninertia = [[15000.0, 0.0, 0.0], [0.0, 55500.0, 0.0], [0.0, 0.0, 67500.0]]\n",
+        "base": "mass = 18000.0\nsize = [6.0, 3.0, 1.0]\n"
+                "inertia = [[15000.0, 0.0, 0.0], [0.0, 55500.0, 0.0], [0.0, 0.0, 67500.0]]\n",
         "wheel": "mass = 120.0\nradius = 0.55\nwidth = 0.4\n",
         "suspension": "stiffness = 6.0e5\ndamping = 1.5e4\nstroke = 0.3\nbump_stiffness = 6.0e6\n",
         "tire": "stiffness = 4.5e6\ndamping = 100.0\nlat_E = -1.0\nrolling_resistance = 0.01\n",
@@ -570,7 +574,8 @@ def _robot_tables() -> list[TableDoc]:
         "`[robot.suspension]`.",
         tuple(KeyDoc(name, typ, unit, REQUIRED if name != "width" else None, meaning)
               for name, (typ, unit, meaning) in _URDF_WHEELS.items()),
-        '[robot]\nurdf = "vehicle.urdf"  # e.g. tests/urdf/vehicle.urdf\n\n[robot.urdf_wheels]\nFR = "sfr"\nFL = "sfl"\n'
+        '[robot]\nurdf = "vehicle.urdf"  # e.g. tests/urdf/vehicle.urdf\n\n'
+        '[robot.urdf_wheels]\nFR = "sfr"\nFL = "sfl"\n'
         'BR = "sbr"\nBL = "sbl"\nradius = 0.1\n\n[robot.suspension]\nstiffness = 2.0e4\ndamping = 400.0\n'))
     tables.append(TableDoc(
         "robot.base[urdf]", "[robot.base] from a URDF file", "The base of a whole-robot URDF "

@@ -58,6 +58,7 @@ def not_accepted_yet() -> set[str]:
         out |= {"top.base_points", "base_points.<name>"}
     if "joint_labels" not in ref.init_fields(type(PAPER.arms[0])):
         out.add("robot.arms.joint_labels")
+    assert out <= ref.PENDING <= ref.documented_keys()
     return out
 
 
@@ -88,7 +89,7 @@ def test_an_undocumented_key_fails_the_check():
         schema = copy.deepcopy(schema_keys())
         table = schema[where] if isinstance(where, str) else schema[where[0]][where[1]]
         table.add("fake_key")
-        path = {"top": "top", "track": "terrain.track"}.get(where) if isinstance(where, str) else f"{where[0]}[{where[1]}]"
+        path = {"top": "top", "track": "terrain.track"}[where] if isinstance(where, str) else f"{where[0]}[{where[1]}]"
         assert ref.undocumented(schema) == [f"{path}.fake_key"]
     schema = copy.deepcopy(schema_keys())
     schema["terrain"]["moon"] = {"kind", "gravity"}  # a new terrain kind
