@@ -24,7 +24,7 @@ axle centre ``p``; it is projected on the path (arc length ``s``), the goal poin
 path point at ``s + Ld``, ``Ld = max(lookahead_min, lookahead_time |v|)``, and the arc through
 ``p`` tangent to the heading and through ``g`` has the curvature
 
-    kappa = 2 sin(alpha) / |g - p|,      alpha = angle from the heading to g - p
+    kappa = 2 sin(alpha) / ``|g - p|``,      alpha = angle from the heading to g - p
 
 (Coulter's eq. for the arc, ``kappa = 2 x / l^2``, with ``x = l sin(alpha)`` the goal's lateral
 offset in the vehicle frame). A point on a circle of radius R sees kappa = 1/R exactly when the
@@ -416,7 +416,7 @@ def ackermann_angles(delta: float, wheelbase: float, track: float) -> tuple[floa
     through delta = 0). For a left turn (delta > 0) the inner wheel is FL: ``d_FL > delta > d_FR``.
 
     Args:
-        delta: Bicycle angle at the front axle centre [rad], |delta| < pi/2, + = left.
+        delta: Bicycle angle at the front axle centre [rad], ``|delta| < pi/2``, + = left.
         wheelbase: Front to rear axle L [m], > 0.
         track: Between the front wheels t [m], > 0.
 

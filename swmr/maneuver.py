@@ -208,7 +208,7 @@ class Scenario:
         duration: Simulated time, [s].
         dt: Integration step, [s]. The default 5 ms changes base height and angles
             of the paper manoeuvre by < 1e-8 m / rad against a step 10x smaller,
-            and resolves the 35 Hz wheel mode (|lambda| dt = 1.1). The largest step admitted
+            and resolves the 35 Hz wheel mode (``|lambda| dt`` = 1.1). The largest step admitted
             comes from RK4's stability region for the stiffest mode
             (:func:`swmr.step_size.max_stable_step`: 8.97 ms for the paper robot, set by
             its bump stops).

@@ -60,20 +60,20 @@ PROGRESS_SECONDS = 5.0
 
 
 RK4_STABILITY_LIMIT = 2.78
-"""A round figure of RK4's stability bound on |lambda| dt (2 sqrt(2) = 2.83 on the imaginary axis,
+"""A round figure of RK4's stability bound on ``|lambda| dt`` (2 sqrt(2) = 2.83 on the imaginary axis,
 2.785 on the real one). The step check solves the bound along each mode's own ray instead
 (:func:`swmr.step_size.rk4_stability_radius`); this constant stays for scripts and tests that quote it."""
 
 
 def _wheel_mode(params: RobotParams, stiffness: float) -> float:
-    """Largest |eigenvalue| [rad/s] of a wheel on ``stiffness`` [N/m] and its dampers, base held."""
+    """Largest ``|eigenvalue|`` [rad/s] of a wheel on ``stiffness`` [N/m] and its dampers, base held."""
     m = params.wheel.mass
     c = params.suspension.damping + params.tire.damping
     return float(np.max(np.abs(np.roots([m, c, stiffness]))))
 
 
 def fastest_mode(params: RobotParams) -> float:
-    """Largest |eigenvalue| [rad/s] of a wheel on its suspension and tire, base held."""
+    """Largest ``|eigenvalue|`` [rad/s] of a wheel on its suspension and tire, base held."""
     return _wheel_mode(params, params.suspension.stiffness + params.tire.stiffness)
 
 
@@ -108,7 +108,7 @@ TIRE_MU_BOUND = 1.0
 
 
 def tire_modes(params: RobotParams) -> dict[str, float]:
-    """Largest |eigenvalue| [rad/s] of the tire's slip modes (tire traction), by name.
+    """Largest ``|eigenvalue|`` [rad/s] of the tire's slip modes (tire traction), by name.
 
     With relaxation, the slip ratio acts on the wheel's spin as a spring of rate
     ``C_kappa / relaxation_long`` at the rim (``C_kappa = B C mu Fz``, the Magic Formula's slope at

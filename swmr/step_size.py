@@ -27,7 +27,7 @@ a factor, and why 0.95:
   ``|R(0.95 * 2 sqrt(2) i)|`` = 0.70 of its amplitude per step (and the paper's damped wheel mode
   at 0.95 of its own bound: 0.82), so an event's error dies out in a few steps;
 - the test of the bump stops holds a stop of 1e8 N/m to be refused 2% above ``2.78 / |lambda|``
-  and accepted 1% below it: its exact ray bound is 2.93 / |lambda|, so the factor must lie in
+  and accepted 1% below it: its exact ray bound is ``2.93 / |lambda|``, so the factor must lie in
   [0.94, 0.967); 0.95 does (the old wheel-mode limit 2.0 was 0.72 of that mode's bound).
 
 On the paper robot the bump-stop mode binds: 0.95 x 9.44 ms = 8.97 ms (before: 8.99 ms from the
@@ -60,8 +60,8 @@ docstring for the reasons and the range the tests allow)."""
 _RK4_COEFFS = (1.0, 1.0, 1.0 / 2.0, 1.0 / 6.0, 1.0 / 24.0)
 
 _SCAN_START, _SCAN_END, _SCAN_STEP = 0.5, 4.0, 1e-3
-"""Where :func:`rk4_stability_radius` looks for the boundary along a ray (in |z|): RK4's region holds
-the closed left half of the disc |z| <= 2.6 and lies inside |z| < 3.1 (checked by the tests)."""
+"""Where :func:`rk4_stability_radius` looks for the boundary along a ray (in ``|z|``): RK4's region holds
+the closed left half of the disc ``|z| <= 2.6`` and lies inside ``|z| < 3.1`` (checked by the tests)."""
 
 
 def rk4_amplification(z):
@@ -75,7 +75,7 @@ def rk4_stability_radius(lam: complex) -> float:
     bound on ``|lambda| dt`` along the ray of ``lam`` (``Re lam <= 0``).
 
     A scan in steps of 1e-3 from 0.5 finds the first unstable point, bisection the boundary to
-    rounding (the boundary lies beyond |z| = 2.6 for every left-half-plane ray).
+    rounding (the boundary lies beyond ``|z|`` = 2.6 for every left-half-plane ray).
     """
     lam = complex(lam)
     if not (math.isfinite(lam.real) and math.isfinite(lam.imag)) or lam == 0:
@@ -189,7 +189,7 @@ def step_modes(params: RobotParams) -> list[StepMode]:
 
 
 def mode_table(params: RobotParams) -> list[dict]:
-    """:func:`step_modes` as rows: name, lambda [rad/s], |lambda| [rad/s], frequency [Hz],
+    """:func:`step_modes` as rows: name, lambda [rad/s], ``|lambda|`` [rad/s], frequency [Hz],
     radius [-], dt_stable [s], dt_max [s]."""
     return [{"name": m.name, "lambda": m.lam, "abs_lambda": abs(m.lam), "frequency_hz": m.frequency,
              "radius": m.radius, "dt_stable": m.dt_stable, "dt_max": m.dt_max} for m in step_modes(params)]
@@ -365,6 +365,7 @@ def choose_step(scenario, rtol: float, *, robot=None, engine: str | None = None,
         max_runs: Pilot runs at most.
 
     Returns:
+        A dict,
         ``{"dt": [s], "rtol", "tolerance_m", "tolerance_rad", "met": bool, "pilots": [{"dt",
         "local_position_m", "local_attitude_rad", "wall_time"}, ...]}``; ``met`` False if no pilot
         within ``max_runs`` (or the smallest candidate) met it: ``dt`` is then the last tried.

@@ -387,6 +387,7 @@ def summary_tables(df: pd.DataFrame, params: list[str]) -> dict[str, pd.DataFram
     """The summary's tables.
 
     Returns:
+        A dict of the tables by name,
         ``{"status": runs per status, "metrics": min / median / max / NaN count of each metric over
         the ok runs, "best": the best ok run per ranked metric (:func:`is_ranked`, by
         :func:`default_sense`) with its parameters}``.

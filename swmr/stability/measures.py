@@ -522,8 +522,9 @@ def stability_row_reference(robot, q, v, a, contact_points, tire_forces, *, exte
         tire_forces: Tire forces, ``(4,)`` [N], same order.
 
     Returns:
+        A dict, one value per column of :data:`STABILITY_COLUMNS`,
         ``{"stab_fa": float, "stab_mhs": float, "stab_margin": float, "stab_edge": str,
-        "wheels_in_contact": int}`` (:data:`STABILITY_COLUMNS`). Where the measures are undefined
+        "wheels_in_contact": int}``. Where the measures are undefined
         (fewer than three wheels in contact: tipping or airborne; or zero net force: free fall)
         the three ``stab_`` values are NaN and ``stab_edge`` is ``""``.
 

@@ -74,7 +74,7 @@ class ForceScales:
 
     @classmethod
     def for_result(cls, result, robot: Robot) -> "ForceScales":
-        """Tire: a wheel's static share of the weight draws 1.5 m; arm: the largest |f1| of
+        """Tire: a wheel's static share of the weight draws 1.5 m; arm: the largest ``|f1|`` of
         the result draws 3 m; both rounded up to 1, 2 or 5 x 10^k N/m."""
         weight = robot.total_mass * robot.params.gravity
         peak = 0.0
