@@ -43,11 +43,6 @@ REQUIRED = object()
 class Prose(str):
     """A default told in words (``"the file's name"``), not a TOML value."""
 
-PENDING = frozenset({"top.base_points", "base_points.<name>", "robot.arms.joint_labels"})
-"""Keys documented ahead of the loader: the ``[base_points]`` table (issue 15, Deliver 1) and the
-arms' ``joint_labels`` (Deliver 3), added by other branches. Until they merge the loader does not
-accept them and their examples are not loaded; once merged they are checked like every other key."""
-
 
 @dataclass(frozen=True)
 class KeyDoc:
@@ -486,8 +481,10 @@ _ARM_KEYS = {
                   "`R = Rz(yaw) Ry(pitch) Rx(roll)`."),
     "joint_limits": ("arrays of 2 floats", "rad or m", "`[lower, upper]` of each joint (not set: +-4 pi for a "
                      "revolute joint, +-one link length for a prismatic one)."),
-    "joint_labels": ("array of string", "", "A name per joint, by role, for legends (e.g. `armR shoulder`); "
-                     "not set: the paper's PUMA arms use waist, shoulder, elbow."),
+    "joint_labels": ("array of string", "", "A name per joint, by role, for the figures' legends (e.g. "
+                     "`armR shoulder`); non-empty and distinct. Not set: waist, shoulder, elbow for a PUMA-like "
+                     "arm (three revolute joints, the first about the mount's z, the other two parallel to each "
+                     "other and perpendicular to it), else joint1, joint2, ..."),
 }
 _URDF_ARM_KEYS = {
     "name": ("string", "", "Arm name, unique; prefixes each link and joint of the arm (`<name>_<original>`)."),
@@ -504,6 +501,8 @@ _URDF_ARM_KEYS = {
                "(others locked at 0)."),
     "sha256": ("string", "", "The file's SHA-256: when given the file must still have it (as `robot.json` "
                "records it)."),
+    "joint_labels": ("array of string", "", "A name per chain joint, proximal first, for the figures' "
+                     "legends; non-empty and distinct. Not set: the file's joint names."),
 }
 _URDF_BASE_KEYS = {
     "urdf": ("string", "", "The URDF file of the whole robot."),

@@ -50,18 +50,6 @@ def location(table: ref.TableDoc) -> tuple:
     return LOCATION[table.path]
 
 
-def not_accepted_yet() -> set[str]:
-    """The keys of :data:`swmr.scenario_reference.PENDING` this checkout's loader does not accept yet
-    (another branch adds them: [base_points] and the arms' joint_labels); empty once merged."""
-    out = set()
-    if "base_points" not in schema_keys()["top"]:
-        out |= {"top.base_points", "base_points.<name>"}
-    if "joint_labels" not in ref.init_fields(type(PAPER.arms[0])):
-        out.add("robot.arms.joint_labels")
-    assert out <= ref.PENDING <= ref.documented_keys()
-    return out
-
-
 def load_example(table: ref.TableDoc, folder: Path):
     """The example of ``table`` through the real loader, as if read from ``folder/example.toml``, with
     the files the examples name beside it (a heightmap grid, the test vehicle's URDF)."""
@@ -97,15 +85,16 @@ def test_an_undocumented_key_fails_the_check():
     assert schema_keys() == copy.deepcopy(schema_keys())  # the loader's own schema untouched
 
 
-@pytest.mark.parametrize("table", TABLES, ids=[t.path for t in TABLES])
+FIXED_KEY_TABLES = [t for t in TABLES if t.path != "base_points"]
+"""The tables with a fixed set of keys ([base_points] takes any name)."""
+
+
+@pytest.mark.parametrize("table", FIXED_KEY_TABLES, ids=[t.path for t in FIXED_KEY_TABLES])
 def test_each_table_lists_exactly_the_keys_the_loader_accepts(table, tmp_path):
     """Asked with an unknown key in the table, the real loader names the keys it knows: the reference
     lists those and no others (the tables schema_keys() does not cover, [speed], [[arms]],
     [robot.urdf_wheels], included)."""
-    if table.path == "base_points":
-        pytest.skip("[base_points] takes any name")
     documented = {k.key for k in table.keys}
-    documented -= {key.split(".")[-1] for key in not_accepted_yet() if key.rsplit(".", 1)[0] == table.path}
     data = tomllib.loads(table.example)
     node = data
     for part in location(table):
@@ -126,9 +115,6 @@ def test_each_table_lists_exactly_the_keys_the_loader_accepts(table, tmp_path):
 
 @pytest.mark.parametrize("table", TABLES, ids=[t.path for t in TABLES])
 def test_each_example_loads_with_the_real_loader(table, tmp_path):
-    pending = {key for key in not_accepted_yet() if key.rsplit(".", 1)[0] == table.path}
-    if table.path == "base_points" and pending:
-        pytest.skip("[base_points] is not in this checkout's loader yet")
     scenario = load_example(table, tmp_path)
     assert scenario.duration > 0
 
