@@ -43,7 +43,7 @@ GROUPS = {  # page -> the modules on it (fnmatch patterns)
                    "swmr.traction", "swmr.driver", "swmr.equilibrium", "swmr.step_size", "swmr.frames", "swmr.lie",
                    "swmr.arm_geometry"],
     "compiled": ["swmr.compiled", "swmr.compiled.*"],
-    "results": ["swmr.result", "swmr.result_files", "swmr.result_writer", "swmr.run_summary", "swmr.checks",
+    "results": ["swmr.result", "swmr.channels", "swmr.result_files", "swmr.result_writer", "swmr.run_summary", "swmr.checks",
                 "swmr.metrics", "swmr.iso2631", "swmr.plots", "swmr.stability", "swmr.stability.*", "swmr.sweep",
                 "swmr.sweep_report"],
     "verification": ["swmr.closed_form", "swmr.analytical", "swmr.verify", "swmr.verify.*", "swmr.crosscheck",
