@@ -23,7 +23,11 @@ finding is a warning on the summary. The checks (names as in ``summary.json``):
   (``|s| > RobotParams.suspension_stroke``: the bump stop is in contact).
   Value: the largest ``|s|`` [m]. ``intervals`` per wheel, timed as ``wheel_lift_off``'s, and
   ``extreme`` per wheel: the travel [m] of largest ``|s|`` beyond the stroke (sign: + compressed,
-  - extended), None for a wheel that stayed within it.
+  - extended), None for a wheel that stayed within it. A travel that is not finite (NaN, inf: a
+  diverging state) is not on the bump stop and is left out: it neither fails this check nor
+  opens an interval, so the check fails exactly when some wheel has an interval. A state that is
+  not finite is reported as such: :class:`~swmr.errors.SimulationDiverged` stops the run (its
+  partial table's last row may be NaN), and a hard check fails on one that is observed.
 - ``joint_limits`` (hard): an arm joint outside ``ArmParams.position_limits``.
   Value: the value of the joint that came closest to (or went furthest past) its
   limits, at that moment [rad or m, as the detail says].
@@ -50,7 +54,7 @@ so a failure is timed to one sample. A non-finite value fails a hard check.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -132,34 +136,33 @@ def _stroke_detail(k, s, t, stroke):
     return f"|travel| {abs(s):.4g} m ({WHEEL_NAMES[k]}, {side}) at t = {t:.6g} s, stroke {stroke:.4g} m"
 
 
-@dataclass
-class _LiftOff:
-    """Per wheel: the closed intervals in the air and the one still open."""
-
-    closed: list[list[float]] = field(default_factory=list)
-    start: float | None = None
-
-
 class WheelEpisodes:
     """Per wheel, the time intervals during which a condition held, and its extreme value in them.
 
-    Fed one sample at a time (:meth:`observe`). An interval is ``[t_start, t_end]`` [s]: ``t_start``
-    the first sample where the condition holds, ``t_end`` the first sample where it no longer does
-    (or the last sample seen, for one still open): as ``wheel_lift_off`` times them, to one sample.
+    The one implementation of the interval rule of this module (``wheel_lift_off``,
+    ``suspension_stroke``, ``suspension_pull``, and :func:`intervals` of a recorded table). Fed one
+    sample at a time (:meth:`observe`), an interval is ``[t_start, t_end]`` [s]: ``t_start`` the
+    first sample where the condition holds, ``t_end`` the first sample where it no longer does (or
+    the last sample seen, for one still open); its duration ``t_end - t_start`` is to one sample.
     The extreme is the value of largest ``key`` (see :meth:`observe`) over the samples in an interval.
+
+    Args:
+        names: The channels, in the order of :meth:`observe`'s lists (the wheels FR, FL, BR, BL
+            unless given).
     """
 
-    def __init__(self):
-        self.closed = {w: [] for w in WHEEL_NAMES}
-        self.start: dict[str, float | None] = {w: None for w in WHEEL_NAMES}
-        self.extreme: dict[str, tuple[float, float] | None] = {w: None for w in WHEEL_NAMES}  # (key, value)
-        self.open = 0  # wheels with an open interval
+    def __init__(self, names=WHEEL_NAMES):
+        self.names = tuple(names)
+        self.closed = {w: [] for w in self.names}
+        self.start: dict[str, float | None] = {w: None for w in self.names}
+        self.extreme: dict[str, tuple[float, float] | None] = {w: None for w in self.names}  # (key, value)
+        self.open = 0  # channels with an open interval
         self.t_last: float | None = None
 
     def observe(self, t: float, holds, values, keys) -> None:
-        """The sample at ``t`` [s]: per wheel (FR, FL, BR, BL) whether the condition ``holds``,
-        the ``values`` to report and their ``keys`` (larger is more extreme)."""
-        for i, w in enumerate(WHEEL_NAMES):
+        """The sample at ``t`` [s]: per channel (in the order of ``names``) whether the condition
+        ``holds``, the ``values`` to report and their ``keys`` (larger is more extreme)."""
+        for i, w in enumerate(self.names):
             if holds[i]:
                 if self.start[w] is None:
                     self.start[w] = t
@@ -174,25 +177,59 @@ class WheelEpisodes:
         self.t_last = t
 
     def seen(self, t: float) -> None:
-        """A sample at ``t`` [s] where the condition holds for no wheel, and none is open (nothing to do)."""
+        """A sample at ``t`` [s] where the condition holds for no channel, and none is open (nothing to do)."""
         self.t_last = t
 
     def intervals(self) -> dict[str, list[list[float]]]:
-        """Per wheel, its intervals ``[t_start, t_end]`` [s], the open one last (to the last sample)."""
+        """Per channel, its intervals ``[t_start, t_end]`` [s], the open one last (to the last sample)."""
         out = {}
-        for w in WHEEL_NAMES:
+        for w in self.names:
             out[w] = [list(iv) for iv in self.closed[w]]
             if self.start[w] is not None:
                 out[w].append([self.start[w], self.t_last])
         return out
 
     def until_end(self) -> list[str]:
-        """The wheels whose last interval is still open at the last sample seen (the run ended in it)."""
-        return [w for w in WHEEL_NAMES if self.start[w] is not None]
+        """The channels whose last interval is still open at the last sample seen (the run ended in it)."""
+        return [w for w in self.names if self.start[w] is not None]
 
     def extremes(self) -> dict[str, float | None]:
-        """Per wheel, the extreme value over its intervals, None for a wheel with none."""
+        """Per channel, the extreme value over its intervals, None for a channel with none."""
         return {w: (None if e is None else e[1]) for w, e in self.extreme.items()}
+
+
+def intervals(t: np.ndarray, flag: np.ndarray) -> list[list[float]]:
+    """The intervals ``[t_start, t_end]`` [s] during which ``flag`` holds in a recorded channel, timed
+    as the checks time them (the rule of :class:`WheelEpisodes`): ``t_start`` the first sample in,
+    ``t_end`` the first sample out, or the last sample ``t[-1]`` for an interval open at the end.
+
+    E.g. ``intervals(df["t"], df["tire_force_FR"] == 0.0)`` is the ``wheel_lift_off`` check's
+    ``intervals["FR"]`` of that run. Only the samples where ``flag`` changes are fed to the rule (the
+    others change nothing), so a long table costs a numpy pass.
+
+    Args:
+        t: Sample times [s], shape ``(n,)``.
+        flag: Whether the condition holds at each sample, shape ``(n,)`` (bool, or 0/1).
+
+    Returns:
+        The intervals in time order, as Python floats; ``[]`` when ``flag`` never holds.
+
+    Raises:
+        ValueError: ``t`` and ``flag`` not 1-D of one length.
+    """
+    t, flag = np.asarray(t, dtype=float), np.asarray(flag)
+    if t.ndim != 1 or flag.shape != t.shape:
+        raise ValueError(f"intervals: t and flag must be 1-D of one length, got shapes {t.shape} and {flag.shape}")
+    flag = flag.astype(bool)
+    if not flag.any():
+        return []
+    changes = np.flatnonzero(flag[1:] != flag[:-1]) + 1
+    feed = np.concatenate(([0], changes)) if flag[0] else changes
+    episodes = WheelEpisodes(names=("flag",))
+    for k in feed.tolist():
+        episodes.observe(float(t[k]), (bool(flag[k]),), (0.0,), (0.0,))
+    episodes.seen(float(t[-1]))  # the samples after the last change change nothing but the last time
+    return episodes.intervals()["flag"]
 
 
 # --- the checks of one ordinary sample, compiled ---------------------------------------------------
@@ -341,9 +378,7 @@ class PlausibilityMonitor:
         }
         self._beyond_stroke = WheelEpisodes()  # |s| > stroke, extreme: the travel of largest |s|
         self._tension = WheelEpisodes()  # suspension force < 0, extreme: the most negative force
-        self._air = {w: _LiftOff() for w in WHEEL_NAMES}
-        self._in_air = 0  # wheels with an open interval
-        self._t_last: float | None = None
+        self._air = WheelEpisodes()  # zero tire force (in the air)
         self._n = 0
         self._reported = False
         # the compiled scan of an ordinary sample (compiled=False: every sample through the checks)
@@ -388,7 +423,6 @@ class PlausibilityMonitor:
                 self._beyond_stroke.seen(t)
         self._pull(t, ev)
         self._lift_off(t, ev)
-        self._t_last = t
         self._n += 1
         failed = next((f for f in first if f is not None), None)
         if failed is None or self._reported:
@@ -521,17 +555,25 @@ class PlausibilityMonitor:
         return f"{self._joint_where(k, x)} at t = {t:.6g} s ({side} by {abs(m):.4g} {self.units[k]})"
 
     def _stroke(self, t, q):
+        """The largest finite ``|travel|``; it fails where :meth:`_beyond_stroke_flags` holds for a wheel."""
         c = self._checks["suspension_stroke"]
         s = q[self.iq_s].tolist()
-        k = max(range(4), key=lambda i: abs(s[i]))
+        finite = [i for i in range(4) if math.isfinite(s[i])]
+        if not finite:  # a state that is not finite: the divergence's (or a hard check's) to report
+            return
+        k = max(finite, key=lambda i: abs(s[i]))
         worst = abs(s[k])
         c.update(worst, worst, _stroke_detail, k, s[k], t, self.stroke)
-        if not worst <= self.stroke:
+        if worst > self.stroke:
             c.failed(t, f"suspension {WHEEL_NAMES[k]} travel {s[k]:.4g} m beyond the stroke +-{self.stroke:.4g} m (bump stop)")
+
+    def _beyond_stroke_flags(self, s: list[float]) -> list[bool]:
+        """Per wheel, on its bump stop: a finite travel ``|s| > stroke`` (NaN or inf is not; see the module docstring)."""
+        return [math.isfinite(x) and abs(x) > self.stroke for x in s]
 
     def _stroke_episodes(self, t, q):
         s = q[self.iq_s].tolist()
-        self._beyond_stroke.observe(t, [abs(x) > self.stroke for x in s], s, [abs(x) for x in s])
+        self._beyond_stroke.observe(t, self._beyond_stroke_flags(s), s, [abs(x) for x in s])
 
     def _pull(self, t, ev):
         c = self._checks["suspension_pull"]
@@ -547,30 +589,21 @@ class PlausibilityMonitor:
 
     def _lift_off(self, t, ev):
         tire = np.asarray(ev.tire).tolist()
-        if not self._in_air and 0.0 not in tire:  # every wheel on the ground, as before: nothing to do
+        air = self._air
+        if not air.open and 0.0 not in tire:  # every wheel on the ground, as before: nothing to do
+            air.seen(t)
             return
+        in_air = [f == 0.0 for f in tire]
         for i, w in enumerate(WHEEL_NAMES):
-            air = self._air[w]
-            if tire[i] == 0.0:
-                if air.start is None:
-                    air.start = t
-                    self._in_air += 1
-                    self._checks["wheel_lift_off"].failed(t, f"wheel {w} in the air (zero tire force)")
-            elif air.start is not None:
-                air.closed.append([air.start, t])
-                air.start = None
-                self._in_air -= 1
+            if in_air[i] and air.start[w] is None:  # a lift-off starts
+                self._checks["wheel_lift_off"].failed(t, f"wheel {w} in the air (zero tire force)")
+        air.observe(t, in_air, tire, tire)
 
     # --- the summary ------------------------------------------------------------------------------
 
     def intervals(self) -> dict[str, list[list[float]]]:
         """Per wheel, ``[t_start, t_end]`` [s] of each lift-off (see the module docstring)."""
-        out = {}
-        for w, air in self._air.items():
-            out[w] = [list(iv) for iv in air.closed]
-            if air.start is not None:
-                out[w].append([air.start, self._t_last])
-        return out
+        return self._air.intervals()
 
     def entries(self) -> list[dict]:
         """The ``checks`` list of ``summary.json``: one dict per check (see :data:`CHECK_NAMES`)."""
@@ -594,8 +627,8 @@ class PlausibilityMonitor:
 
     def _lift_off_entry(self) -> dict:
         c = self._checks["wheel_lift_off"]
-        intervals = self.intervals()
-        durations = [t1 - t0 for ivs in intervals.values() for t0, t1 in ivs]
+        in_air = self.intervals()
+        durations = [t1 - t0 for ivs in in_air.values() for t0, t1 in ivs]
         ok = not durations
         if self._n == 0:
             detail = "no samples observed"
@@ -603,7 +636,7 @@ class PlausibilityMonitor:
             detail = "ok: all four tires carried load at every sample"
         else:
             parts = []
-            for w, ivs in intervals.items():
+            for w, ivs in in_air.items():
                 if ivs:
                     total = sum(t1 - t0 for t0, t1 in ivs)
                     t0, t1 = max(ivs, key=lambda iv: iv[1] - iv[0])
@@ -613,5 +646,5 @@ class PlausibilityMonitor:
             "name": c.name, "ok": ok, "hard": False, "first_failure_t": c.first_failure_t,
             "value": max(durations) if durations else (0.0 if self._n else None),
             "detail": f"{detail} (value: longest time in the air [s], to one sample)",
-            "intervals": intervals, "until_end": [w for w, air in self._air.items() if air.start is not None],
+            "intervals": in_air, "until_end": self._air.until_end(),
         }  # fmt: skip

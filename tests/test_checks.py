@@ -12,7 +12,7 @@ import pytest
 
 import swmr
 from swmr import PAPER, WHEEL_NAMES
-from swmr.checks import CHECK_NAMES, PlausibilityMonitor
+from swmr.checks import CHECK_NAMES, PlausibilityMonitor, WheelEpisodes, intervals
 from swmr.dynamics import RobotDynamics
 from swmr.errors import PhysicallyInvalid
 from swmr.frames import euler_xyz, rotation_from_euler_xyz
@@ -158,6 +158,61 @@ def test_wheel_lift_off_intervals_and_durations(flat_dyn):
     assert e["intervals"] == {"FR": [[0.1, 0.3]], "FL": [], "BR": [], "BL": [[0.4, 0.5]]}
     assert e["value"] == pytest.approx(0.2)
     assert "FR: 1 lift-off" in e["detail"] and "BL: 1 lift-off" in e["detail"]
+
+
+def test_intervals_of_a_table_are_the_lift_off_check_intervals(flat_dyn):
+    """swmr.checks.intervals(t, flag) on the tire forces the monitor saw gives its wheel_lift_off
+    intervals exactly (the one rule); by hand: first sample in, first sample out, or the last."""
+    mon = PlausibilityMonitor(flat_dyn)
+    q, v = _state(flat_dyn, z=1.0)
+    t = 0.1 * np.arange(8)
+    air = np.array([[1, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [1, 0, 1, 0],
+                    [0, 0, 1, 0], [1, 0, 0, 0], [0, 0, 0, 1], [0, 0, 0, 1]], dtype=bool)  # rows: samples
+    for ti, row in zip(t.tolist(), air):
+        _observe(mon, flat_dyn, ti, q, v, tire=np.where(row, 0.0, 6e4))
+    checked = _entry(mon, "wheel_lift_off")["intervals"]
+    assert {w: intervals(t, air[:, i]) for i, w in enumerate(WHEEL_NAMES)} == checked
+    assert checked == {"FR": [[0.0, t[1]], [t[3], t[4]], [t[5], t[6]]], "FL": [], "BR": [[t[3], t[5]]],
+                       "BL": [[t[6], t[7]]]}
+    assert intervals(t, t >= t[-1]) == [[t[-1], t[-1]]]  # in at the last sample only: 0 s
+    assert intervals(t[:0], t[:0] > 0) == []
+    with pytest.raises(ValueError, match="t and flag"):
+        intervals(t, air)
+
+
+def test_intervals_equal_the_streamed_rule_on_random_flags():
+    """intervals(), which feeds the rule only the samples where the flag changes, equals
+    WheelEpisodes fed every sample, on 200 random flags of 0 to 40 samples (exact: the same times)."""
+    rng = np.random.default_rng(15)
+    for _ in range(200):
+        n = int(rng.integers(0, 41))
+        t, flag = np.cumsum(rng.uniform(0.01, 0.1, n)), rng.uniform(size=n) < rng.uniform()
+        streamed = WheelEpisodes(names=("x",))
+        for ti, f in zip(t.tolist(), flag.tolist()):
+            streamed.observe(ti, [f], [0.0], [0.0])
+        assert intervals(t, flag) == streamed.intervals()["x"]
+
+
+def test_a_nan_travel_is_not_on_the_bump_stop(flat_dyn):
+    """A NaN (or inf) travel, as in a diverging state, neither fails suspension_stroke nor opens a
+    bump-stop interval, on either path (compiled scan or the checks themselves); a finite 0.6 m
+    travel after it fails the check and opens one interval: the check fails exactly when an
+    interval is listed (what the summary's warnings rely on)."""
+    for compiled in (True, False):
+        mon = PlausibilityMonitor(flat_dyn, compiled=compiled)
+        q, v = _state(flat_dyn, travel=[0.1, 0.0, 0.0, 0.0])
+        ev = flat_dyn.evaluate(0.0, q, v)
+        for t, bad in ((0.0, math.nan), (0.1, math.inf), (0.2, -math.nan)):
+            q[flat_dyn.iq_s[0]] = bad  # FR's travel: the first of the four (max's start value)
+            mon.observe(t, q, v, ev)
+        e = _entry(mon, "suspension_stroke")
+        assert e["ok"] and e["intervals"] == {w: [] for w in WHEEL_NAMES}, e
+        assert e["value"] == 0.0  # the largest finite |travel| (FL, BR, BL at 0)
+        q[flat_dyn.iq_s[0]] = 0.6
+        mon.observe(0.3, q, v, ev)
+        e = _entry(mon, "suspension_stroke")
+        assert (e["ok"], e["first_failure_t"], e["value"]) == (False, 0.3, 0.6)
+        assert e["intervals"]["FR"] == [[0.3, 0.3]] and e["extreme"]["FR"] == 0.6
 
 
 def test_robot_at_rest_passes_every_check_and_the_entries_follow_the_interface(flat_dyn):
