@@ -13,7 +13,8 @@ velocity and its derivative, in the base frame. The classical acceleration of th
 (the base CM) in the world is ``R (a_lin + w x v_lin)``, the angular velocity ``R w`` and,
 since ``d(R w)/dt = R (w x w + dw/dt)``, the angular acceleration ``R dw/dt``
 (Featherstone, *Rigid Body Dynamics Algorithms*, 2008, section 2.11: spatial against classical
-acceleration; the same as :func:`swmr.frames.nudot_from_a`). A point fixed to the base at ``r``
+acceleration); these are computed by :func:`swmr.frames.nudot_from_a` and
+:func:`swmr.frames.nu_from_v` on the stacks, the one place where the two conventions meet. A point fixed to the base at ``r``
 (world, from the CM) accelerates by ``a_cm + alpha x r + w x (w x r)``.
 """
 
@@ -22,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from swmr.frames import euler_xyz
+from swmr.frames import euler_xyz, nu_from_v, nudot_from_a, rotate
 from swmr.params import WHEEL_NAMES
 
 
@@ -74,10 +75,9 @@ def channel_values(robot, R: np.ndarray, q: np.ndarray, v: np.ndarray, a: np.nda
             cols[f"contact_x_{w}"] = wheels[:, 4 + i]
             cols[f"contact_y_{w}"] = wheels[:, 8 + i]
             cols[f"contact_z_{w}"] = ground[:, i]
-    w_local = v[:, 3:6]
-    acc = np.einsum("nij,nj->ni", R, a[:, :3] + np.cross(w_local, v[:, :3]))
-    omega = np.einsum("nij,nj->ni", R, w_local)
-    alpha = np.einsum("nij,nj->ni", R, a[:, 3:6])
+    nudot = nudot_from_a(q, v, a)
+    acc, alpha = nudot[:, 0:3], nudot[:, 3:6]
+    omega = nu_from_v(q, v)[:, 3:6]
     for name, x in (("base_a", acc), ("base_w", omega), ("base_alpha", alpha)):
         for k, c in enumerate("xyz"):
             cols[f"{name}{c}"] = x[:, k]
@@ -87,7 +87,7 @@ def channel_values(robot, R: np.ndarray, q: np.ndarray, v: np.ndarray, a: np.nda
         for k, c in enumerate(("roll", "pitch", "yaw")):
             cols[f"{arm}_tip_{c}"] = rpy[:, k]
     for name, r_base in base_points.items():
-        r = np.einsum("nij,j->ni", R, np.asarray(r_base, dtype=float))
+        r = rotate(R, np.broadcast_to(np.asarray(r_base, dtype=float), (len(R), 3)))
         point = acc + np.cross(alpha, r) + np.cross(omega, np.cross(omega, r))
         for k, c in enumerate("xyz"):
             cols[f"{name}_a{c}"] = point[:, k]

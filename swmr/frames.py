@@ -24,64 +24,80 @@ import numpy as np
 
 
 def base_rotation(q: np.ndarray) -> np.ndarray:
-    """Rotation base -> world from a free-flyer ``q`` (quaternion x, y, z, w at q[3:7])."""
-    x, y, z, w = q[3], q[4], q[5], q[6]
+    """Rotation base -> world from a free-flyer ``q`` (quaternion x, y, z, w at q[3:7]).
+
+    Accepts one configuration ``(nq,)`` or a stack ``(n, nq)``; returns ``(3, 3)`` or ``(n, 3, 3)``
+    (a row of the stack gives the same bits as that row alone).
+    """
+    q = np.asarray(q, dtype=float)
+    x, y, z, w = q[..., 3], q[..., 4], q[..., 5], q[..., 6]
     n = x * x + y * y + z * z + w * w
     s = 2.0 / n
-    return np.array(
-        [
-            [1.0 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w)],
-            [s * (x * y + z * w), 1.0 - s * (x * x + z * z), s * (y * z - x * w)],
-            [s * (x * z - y * w), s * (y * z + x * w), 1.0 - s * (x * x + y * y)],
-        ]
+    rows = (
+        (1.0 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w)),
+        (s * (x * y + z * w), 1.0 - s * (x * x + z * z), s * (y * z - x * w)),
+        (s * (x * z - y * w), s * (y * z + x * w), 1.0 - s * (x * x + y * y)),
     )
+    return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+
+
+def rotate(R: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``R x`` for one rotation ``(3, 3)`` and vector ``(3,)``, or row by row for stacks
+    ``(n, 3, 3)`` and ``(n, 3)``; each row gives the same bits as ``R[i] @ x[i]``."""
+    return np.matmul(R, x[..., None])[..., 0]
 
 
 def nu_from_v(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Paper's generalized speeds from Pinocchio's velocity, shape ``(nv,)``.
+    """Paper's generalized speeds from Pinocchio's velocity, shape ``(nv,)`` (or ``(n, nv)``).
 
     Args:
-        q: Configuration, shape ``(nq,)``.
-        v: Velocity, shape ``(nv,)``: base part in the base frame, [m/s], [rad/s].
+        q: Configuration, shape ``(nq,)``, or a stack ``(n, nq)``.
+        v: Velocity, shape ``(nv,)`` (or ``(n, nv)``): base part in the base frame, [m/s], [rad/s].
 
     Returns:
-        ``[W_v; W_w; joint rates]``: base part in the world frame.
+        ``[W_v; W_w; joint rates]``: base part in the world frame (a row of a stack gives the
+        same bits as that row alone).
     """
     R = base_rotation(q)
     nu = np.array(v, dtype=float, copy=True)
-    nu[0:3] = R @ v[0:3]
-    nu[3:6] = R @ v[3:6]
+    nu[..., 0:3] = rotate(R, nu[..., 0:3])
+    nu[..., 3:6] = rotate(R, nu[..., 3:6])
     return nu
 
 
 def v_from_nu(q: np.ndarray, nu: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`nu_from_v`."""
-    R = base_rotation(q)
+    """Inverse of :func:`nu_from_v` (one state or stacks)."""
+    Rt = np.swapaxes(base_rotation(q), -1, -2)
     v = np.array(nu, dtype=float, copy=True)
-    v[0:3] = R.T @ nu[0:3]
-    v[3:6] = R.T @ nu[3:6]
+    v[..., 0:3] = rotate(Rt, v[..., 0:3])
+    v[..., 3:6] = rotate(Rt, v[..., 3:6])
     return v
 
 
 def nudot_from_a(q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
     """Paper's ``nudot`` from Pinocchio's acceleration ``a`` at state (q, v), shape ``(nv,)``.
 
+    Accepts one state (``q (nq,)``, ``v, a (nv,)``) or stacks (``(n, nq)``, ``(n, nv)``); a row
+    of a stack gives the same bits as that row alone.
+
     Returns ``[W_vdot (classical acceleration of the base CM, world) [m/s^2];
     W_wdot [rad/s^2]; joint accelerations]``.
     """
     R = base_rotation(q)
+    v = np.asarray(v, dtype=float)
     nudot = np.array(a, dtype=float, copy=True)
-    nudot[0:3] = R @ (a[0:3] + np.cross(v[3:6], v[0:3]))
-    nudot[3:6] = R @ a[3:6]
+    nudot[..., 0:3] = rotate(R, nudot[..., 0:3] + np.cross(v[..., 3:6], v[..., 0:3]))
+    nudot[..., 3:6] = rotate(R, nudot[..., 3:6])
     return nudot
 
 
 def a_from_nudot(q: np.ndarray, v: np.ndarray, nudot: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`nudot_from_a`."""
-    R = base_rotation(q)
+    """Inverse of :func:`nudot_from_a` (one state or stacks)."""
+    Rt = np.swapaxes(base_rotation(q), -1, -2)
+    v = np.asarray(v, dtype=float)
     a = np.array(nudot, dtype=float, copy=True)
-    a[0:3] = R.T @ nudot[0:3] - np.cross(v[3:6], v[0:3])
-    a[3:6] = R.T @ nudot[3:6]
+    a[..., 0:3] = rotate(Rt, a[..., 0:3]) - np.cross(v[..., 3:6], v[..., 0:3])
+    a[..., 3:6] = rotate(Rt, a[..., 3:6])
     return a
 
 

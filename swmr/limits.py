@@ -132,9 +132,11 @@ on common file systems): it names the folder ``results/<name>/``."""
 def output_row_floats(nq: int, nv: int, n_arm_joints: int, n_arms: int, tire: bool = False) -> int:
     """Floats in one recorded sample: t, q, v, a, 4 x (wheel z, ground, suspension, tire),
     the arm torques, 6 per arm of wrench, the 3 course-keeper forces, the 5 stability values,
-    the 12 of the derived channels (:data:`swmr.channels.WHEEL_BLOCK`) and, with tire traction
+    the :data:`swmr.channels.WHEEL_BLOCK` values of the derived channels and, with tire traction
     (``tire``), its 54 columns."""
-    return 1 + nq + 2 * nv + 16 + n_arm_joints + 6 * n_arms + 3 + 5 + 12 + (54 if tire else 0)
+    from swmr.channels import WHEEL_BLOCK  # here: swmr.channels imports swmr.params, which imports this module
+
+    return 1 + nq + 2 * nv + 16 + n_arm_joints + 6 * n_arms + 3 + 5 + WHEEL_BLOCK + (54 if tire else 0)
 
 
 def regular_file_size(path: str | os.PathLike, limit: int, what: str, limit_name: str) -> int:

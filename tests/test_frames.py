@@ -89,3 +89,28 @@ def test_euler_xyz(angles):
     Rm = rotation_from_euler_xyz(*(np.array(angles) - h * rates))
     w_body = _skew_to_vec(R.T @ (Rp - Rm) / (2 * h))
     np.testing.assert_allclose(euler_rates_to_body_omega(np.array(angles)) @ rates, w_body, atol=1e-9)
+
+
+def test_stacked_conversions_are_the_single_state_ones(paper_robot, rng):
+    """nu_from_v / nudot_from_a / base_rotation on stacks (n, nq), (n, nv): each row the same bits as
+    that row alone, and the stacked formula of swmr.channels before it called frames (einsum) to
+    1e-15 of the values' scale (einsum sums the three products in another order: a few ulps)."""
+    model = paper_robot.model
+    states = [_state(paper_robot, rng) for _ in range(50)]
+    q, v, a = (np.array(x) for x in zip(*states))
+    R = base_rotation(q)
+    nu, nudot = nu_from_v(q, v), nudot_from_a(q, v, a)
+    assert R.shape == (50, 3, 3) and nu.shape == nudot.shape == (50, model.nv)
+    for i in range(len(q)):
+        np.testing.assert_array_equal(R[i], base_rotation(q[i]))
+        np.testing.assert_array_equal(nu[i], nu_from_v(q[i], v[i]))
+        np.testing.assert_array_equal(nudot[i], nudot_from_a(q[i], v[i], a[i]))
+    # the formula channels.py had written out, vectorised, kept here as the reference
+    old_acc = np.einsum("nij,nj->ni", R, a[:, :3] + np.cross(v[:, 3:6], v[:, :3]))
+    old_omega = np.einsum("nij,nj->ni", R, v[:, 3:6])
+    old_alpha = np.einsum("nij,nj->ni", R, a[:, 3:6])
+    for new, old in ((nudot[:, :3], old_acc), (nu[:, 3:6], old_omega), (nudot[:, 3:6], old_alpha)):
+        np.testing.assert_allclose(new, old, rtol=0, atol=1e-15 * np.abs(old).max())
+    # and the inverses, stacked, round-trip as the single-state ones do
+    np.testing.assert_allclose(v_from_nu(q, nu), v, atol=1e-14)
+    np.testing.assert_allclose(a_from_nudot(q, v, nudot), a, atol=1e-13)
