@@ -12,13 +12,18 @@ What it shows:
   :func:`swmr.equilibrium.static_equilibrium` at t = 0 (unless the API caller gives an
   ``initial_state``; the CLI never does), and records that state as its first sample. Each of
   those rows names its static value;
-- min, max, peak-to-peak (max - min) and RMS of each channel; the RMS of a deviation row is the
-  RMS of ``x - x_static`` (``rms_from_start``, summed directly by
-  :class:`swmr.result_writer.ChannelStats`), of the other rows the RMS of ``x``;
+- min, max, peak-to-peak (max - min) and ``rms dev`` of each channel: the RMS of the deviation
+  ``x - x(t=0)`` from the static state (``rms_from_start``, summed directly by
+  :class:`swmr.result_writer.ChannelStats`), in every row. The deviation rows give min and max
+  from the static value too; the speed, force and moment rows give them absolute (a force's
+  static load is in its min and max, its motion in peak-to-peak and ``rms dev``; the RMS of the
+  absolute force would be the static load again). A summary written before ``rms_from_start``
+  existed prints the RMS of ``x`` in a column labelled ``rms``;
 - every value whose magnitude is below the channel's noise floor (:func:`noise_floor`) as 0;
 - a warning line per wheel that left the ground, per suspension that reached its stroke (the bump
   stop), per suspension that pulled (its force in tension), from the checks of
-  :mod:`swmr.checks`, and the other soft findings as they are.
+  :mod:`swmr.checks`, and the other soft findings as they are: every failed soft check gives at
+  least one warning line (its detail, when it lists no interval).
 """
 
 from __future__ import annotations
@@ -128,11 +133,14 @@ def shown(x, floor: float, factor: float = 1.0) -> str:
 
 def deviation_stats(stats: dict) -> tuple[float, float | None, float | None, float] | None:
     """``(static, min - static, max - static, rms of x - static)`` of a channel, the static value its
-    ``start``; None for a summary without ``start`` (written before the key existed)."""
-    start, rms = stats.get("start"), stats.get("rms_from_start")
-    if start is None or rms is None:
+    ``start``; None for a summary without ``start`` (written before the key existed). A value that
+    is None (a NaN of a diverged run, null in summary.json) stays None."""
+    if "start" not in stats or "rms_from_start" not in stats:
         return None
+    start, rms = stats["start"], stats["rms_from_start"]  # None: a NaN of the run (printed nan)
     lo, hi = stats.get("min"), stats.get("max")
+    if start is None:
+        return None, None, None, rms
     return start, (None if lo is None else lo - start), (None if hi is None else hi - start), rms
 
 
@@ -154,19 +162,21 @@ def _engine_text(summary: dict) -> str:
     return f"{engine} engine" + (f" (its kernels' first use {compiled:.1f} s, not counted)" if compiled > 0.05 else "")
 
 
-_HEAD = f"{'min':>11}{'max':>11}{'peak-peak':>11}{'rms':>11}"
+def _head(last: str) -> str:
+    return f"{'min':>11}{'max':>11}{'peak-peak':>11}{last:>11}"
 
 
 def channel_lines(summary: dict, arm_names) -> list[str]:
     """The channel table: the deviation rows (heights and angles from the static state), then the
-    speed, suspension, tire and arm-wrench rows; every value below its noise floor as 0."""
+    speed, suspension, tire and arm-wrench rows (min and max absolute); the last column of every
+    row the RMS of ``x - x(t=0)`` (``rms dev``); every value below its noise floor as 0."""
     ch = summary["channels"]
     scales = quantity_scales(ch)
     lines = []
     dev_rows = [(r, deviation_stats(ch[r[1]])) for r in DEVIATION_ROWS if r[1] in ch]
     if dev_rows and all(d is not None for _, d in dev_rows):
-        lines.append("heights and angles: deviation from the static state (the equilibrium the run starts from, t = 0)")
-        lines.append(f"{'deviation':<30}{_HEAD}")
+        lines.append("from the static state x(t=0), where the run starts; rms dev = RMS of x - x(t=0)")
+        lines.append(f"{'deviation':<30}{_head('rms dev')}")
         for (label, col, factor, unit), (static, lo, hi, rms) in dev_rows:
             floor = noise_floor(col, ch, scales)
             name = f"{label} (static {shown(static, floor, factor)} {unit})"
@@ -182,14 +192,15 @@ def channel_lines(summary: dict, arm_names) -> list[str]:
     plain += [(f"tire {w}", f"tire_force_{w}", 1e-3, "kN") for w in WHEEL_NAMES]
     for arm in arm_names:
         plain += [(f"{arm} f1_z", f"{arm}_f1_z", 1e-3, "kN"), (f"{arm} n1_y", f"{arm}_n1_y", 1e-3, "kN m")]
-    lines.append(f"{'channel':<30}{_HEAD}")
+    plain = [row for row in plain if row[1] in ch]
+    dev = all("rms_from_start" in ch[col] for _, col, _, _ in plain)  # else a summary older than the key
+    lines.append(f"{'channel (min, max absolute)':<30}{_head('rms dev' if dev else 'rms')}")
     for label, col, factor, unit in plain:
-        if col not in ch:
-            continue
         c, floor = ch[col], noise_floor(col, ch, scales)
         lo, hi = c.get("min"), c.get("max")
         p2p = None if lo is None or hi is None else hi - lo
-        lines.append(f"{label:<30}" + "".join(f"{shown(x, floor, factor):>11}" for x in (lo, hi, p2p, c.get("rms")))
+        last = c.get("rms_from_start") if dev else c.get("rms")
+        lines.append(f"{label:<30}" + "".join(f"{shown(x, floor, factor):>11}" for x in (lo, hi, p2p, last))
                      + f"  {unit}")
     return lines
 
@@ -213,15 +224,18 @@ def warning_lines(checks: list[dict]) -> list[str]:
     """One warning line per wheel that left the ground, per suspension that reached its stroke
     and per suspension that pulled (from the ``wheel_lift_off``, ``suspension_stroke`` and
     ``suspension_pull`` checks' ``intervals``), and one per other failed soft check (its detail).
-    Durations are to one output sample, as the checks time them (:mod:`swmr.checks`)."""
+    Every failed soft check gives at least one line: one whose ``intervals`` list none (not
+    expected since :mod:`swmr.checks` fails them exactly when an interval opens, but a summary
+    may be older or hand-made) gives ``warning: {name}: {detail}``. Durations are to one output
+    sample, as the checks time them (:mod:`swmr.checks`)."""
     lines = []
     for c in checks:
         if c.get("ok", True) or c.get("hard"):
             continue
         intervals = c.get("intervals")
         extreme = c.get("extreme") or {}
-        if not isinstance(intervals, dict):
-            lines.append(f"warning: {c['name']}: {c['detail']}")
+        if not isinstance(intervals, dict) or not any(intervals.values()):
+            lines.append(f"warning: {c['name']}: {c.get('detail', 'failed')}")
             continue
         for w, ivs in intervals.items():
             if not ivs:

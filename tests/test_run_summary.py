@@ -250,3 +250,44 @@ def test_warning_lines_from_a_summary_dict():
         "warning: wheel BL left the ground at t = 7.5 s to the end (0.5 s)",
         "warning: joint_rates: joint armR_q2: |rate| 1.2 x ...",
     ]
+
+
+def test_failed_soft_check_without_intervals_still_warns():
+    """A failed soft check whose intervals are all empty (a summary older than the checks' rule,
+    or hand-made) prints its detail, as every other failed soft check; a passed one prints nothing."""
+    empty = {w: [] for w in WHEEL_NAMES}
+    checks = [{"name": "suspension_stroke", "ok": False, "hard": False, "intervals": empty, "extreme": {},
+               "until_end": [], "detail": "first failed at t = 1.5 s: suspension FR travel 0.6 m beyond ..."},
+              {"name": "wheel_lift_off", "ok": True, "hard": False, "intervals": empty, "detail": "ok"}]
+    assert warning_lines(checks) == [
+        "warning: suspension_stroke: first failed at t = 1.5 s: suspension FR travel 0.6 m beyond ..."]
+
+
+def test_every_row_ends_with_the_rms_of_the_deviation_from_the_static_start():
+    """The last column of every row, forces included, is the RMS of x - x(t=0) (rms_from_start),
+    not the RMS of x: a suspension force of 60, 61, 62 kN prints min 60, max 62 (absolute),
+    peak-peak 2 and rms dev sqrt((0 + 1 + 4) / 3) = 1.291 kN (its RMS, 61 kN, would be the static
+    load again); the speed 2 m/s constant has rms dev 0. Both headers say rms dev; a summary
+    without rms_from_start (older) prints the RMS of x under the label rms."""
+    ch = _hand_channels([0.0, 1e-3], [6e4, 6.1e4, 6.2e4])
+    text = summary_text(_summary(ch), [], "out")
+    assert _row(text, "suspension FR") == ["60", "62", "2", f"{math.sqrt(5 / 3):.4g}", "kN"]
+    assert _row(text, "forward speed") == ["2", "2", "0", "0", "m/s"]
+    heads = [ln for ln in text.splitlines() if ln.startswith(("deviation ", "channel "))]
+    assert len(heads) == 2 and all(h.split()[-1] == "dev" and h.split()[-2] == "rms" for h in heads)
+    assert "rms dev = RMS of x - x(t=0)" in text
+    assert max(len(ln) for ln in text.splitlines()) <= 80
+    for c in ch.values():
+        del c["rms_from_start"]
+    text = summary_text(_summary(ch), [], "out")
+    assert _row(text, "suspension FR") == ["60", "62", "2", f"{math.sqrt((3600 + 3721 + 3844) / 3):.4g}", "kN"]
+    assert next(ln for ln in text.splitlines() if ln.startswith("channel ")).split()[-1] == "rms"
+
+
+def test_a_nan_channel_prints_nan_in_the_deviation_table():
+    """A diverged run's NaN (null in summary.json) in base_z keeps the deviation table (nan cells),
+    rather than falling back to absolute values for every row."""
+    ch = _hand_channels([0.0, 1e-3], [6e4, 6.1e4])
+    ch["base_z"].update(min=None, max=None, rms_from_start=None, peak=None)
+    text = summary_text(_summary(ch), [], "out")
+    assert _row(text, "base z (static 1.2 m)") == ["nan", "nan", "nan", "nan", "m"]
