@@ -387,8 +387,9 @@ class ArmParams:
         joint_labels: The role of each joint, shown in the figures' legends
             (``armR shoulder``); non-empty and distinct. None (the default) takes
             :func:`default_joint_labels`: ``waist, shoulder, elbow`` for a PUMA
-            (the paper's arms), ``joint1`` .. ``jointP`` otherwise. Only a label:
-            the columns stay ``<name>_q<j>``.
+            (the paper's arms), ``joint1`` .. ``jointP`` otherwise; the field stays
+            None and :attr:`labels` gives the labels in force. Only a label: the
+            columns stay ``<name>_q<j>``.
     """
 
     name: str
@@ -465,10 +466,18 @@ class ArmParams:
                     raise ParameterError(f"joint_limits[{i}]", (lo, hi), "must be (lower, upper) with lower < upper")
             set_("joint_limits", bounds)
 
-        labels = self.joint_labels
-        if labels is None:
-            labels = default_joint_labels(self.joint_types, self.joint_axes)
-        set_("joint_labels", checked_joint_labels(labels, n))
+        # the field keeps what was given (None: not set); the default is derived by `labels`, so
+        # that a replace() of joint_types or of the number of links derives it afresh
+        if self.joint_labels is not None:
+            set_("joint_labels", checked_joint_labels(self.joint_labels, n))
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        """The role of each joint, in the figures' legends: ``joint_labels`` when given, else
+        :func:`default_joint_labels` of the arm's joint types and axes."""
+        if self.joint_labels is not None:
+            return self.joint_labels
+        return default_joint_labels(self.joint_types, self.joint_axes)
 
     @property
     def position_limits(self) -> tuple[tuple[float, float], ...]:
@@ -748,6 +757,8 @@ def _set_in(obj: Any, parts: list[str | int], value: Any, done: str) -> Any:
     head, rest = parts[0], parts[1:]
     here = f"{done}[{head}]" if isinstance(head, int) else (f"{done}.{head}" if done else head)
     if isinstance(head, int):
+        if obj is None:
+            raise ParameterError(here, value, f"is an entry of {done}, which is not set: give the whole list")
         items = list(obj)
         if not 0 <= head < len(items):
             raise ParameterError(here, value, f"index out of range (length {len(items)})")

@@ -12,8 +12,9 @@ Legends sit outside the axes, to their right, so that they never hide a curve.
 
 from __future__ import annotations
 
+import warnings
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -112,7 +113,7 @@ def response_figures(df, arm_names: Sequence[str] | None = None,
     Args:
         df: A data-contract table (:class:`pandas.DataFrame`).
         arm_names: The arms to draw; default those with wrench columns in ``df``.
-        joint_labels: Per arm, the role of each joint (:attr:`swmr.params.ArmParams.joint_labels`);
+        joint_labels: Per arm, the role of each joint (:attr:`swmr.params.ArmParams.labels`);
             an arm not given is labelled ``joint1`` ...
     """
     t = df["t"].to_numpy(dtype=float)
@@ -187,7 +188,8 @@ def runs(t: np.ndarray, flag: np.ndarray) -> list[list[float]]:
 def contact_flags(df) -> dict[str, np.ndarray]:
     """Per wheel, whether it touches the ground at each sample: the column ``contact_W`` (1.0 in
     contact) where the table has it, else ``tire_force_W > 0`` (the tire force is exactly 0 in the
-    air)."""
+    air). A row where that column is not finite (a diverged run's last row) is neither: see
+    :func:`known_rows`."""
     out = {}
     for w in WHEEL_NAMES:
         if f"contact_{w}" in df.columns:
@@ -195,6 +197,13 @@ def contact_flags(df) -> dict[str, np.ndarray]:
         else:
             out[w] = df[f"tire_force_{w}"].to_numpy(dtype=float) > 0.0
     return out
+
+
+def known_rows(df) -> dict[str, np.ndarray]:
+    """Per wheel, the rows whose contact is known: ``contact_W`` (else ``tire_force_W``) finite.
+    A diverged run's last row is NaN: neither in contact nor in the air."""
+    column = {w: f"contact_{w}" if f"contact_{w}" in df.columns else f"tire_force_{w}" for w in WHEEL_NAMES}
+    return {w: np.isfinite(df[c].to_numpy(dtype=float)) for w, c in column.items()}
 
 
 def lift_off_intervals(df) -> dict[str, list[list[float]]]:
@@ -255,10 +264,12 @@ def wheel_height_figure(df, wheel_radius: float | None = None) -> Figure:
 
     The intervals in contact (:func:`contact_flags`) are shaded green, those in the air (lift-off)
     red, each from its first sample to the first sample of the next (:func:`runs`); the shading
-    patches have the gid ``contact W`` and ``lift-off W``.
+    patches have the gid ``contact W`` and ``lift-off W``. Rows whose contact is not known
+    (:func:`known_rows`: a diverged run's NaN last row) are shaded neither way.
     """
     t = df["t"].to_numpy(dtype=float)
     flags = contact_flags(df)
+    known = known_rows(df)
     fig = new_figure(9, 9)
     axes = fig.subplots(len(WHEEL_NAMES), 1, sharex=True)
     for ax, w in zip(axes, WHEEL_NAMES):
@@ -267,8 +278,8 @@ def wheel_height_figure(df, wheel_radius: float | None = None) -> Figure:
         if wheel_radius is not None:
             ax.plot(t, z - wheel_radius, lw=1.0, ls="--", color="tab:blue", label="wheel bottom")
         ax.plot(t, df[f"terrain_{w}"].to_numpy(dtype=float), lw=1.2, color="saddlebrown", label=f"terrain_{w}")
-        air = runs(t, ~flags[w])
-        for k, (t0, t1) in enumerate(runs(t, flags[w])):
+        air = runs(t, known[w] & ~flags[w])
+        for k, (t0, t1) in enumerate(runs(t, known[w] & flags[w])):
             ax.axvspan(t0, t1, color=CONTACT_RGB, alpha=0.12, lw=0, label="in contact" if k == 0 else None,
                        gid=f"contact {w}")
         for k, (t0, t1) in enumerate(air):
@@ -339,3 +350,47 @@ def stability_figure(df, lift_off: dict[str, list[list[float]]] | None = None) -
 def plot_stability(df, path: Path, lift_off: dict[str, list[list[float]]] | None = None) -> Path:
     """Write :func:`stability_figure` to the PNG file ``path``."""
     return save_figure(stability_figure(df, lift_off), path)
+
+
+# --- the figures of a run -------------------------------------------------------------------------
+
+
+def _check_intervals(info: Mapping, name: str) -> dict | None:
+    """The ``intervals`` of the check ``name`` in a run's ``info`` (its ``checks`` list), or None."""
+    return next((c.get("intervals") for c in info.get("checks", []) if c.get("name") == name), None)
+
+
+def write_run_figures(table, scenario, folder: Path, info: Mapping | None = None,
+                      note: Callable[[str], None] | None = None) -> list[Path]:
+    """Write the PNG figures of a run (those of ``swmr simulate``) into ``folder``; returns the paths.
+
+    The response figures (:func:`plot_responses`, joints by :attr:`swmr.params.ArmParams.labels`),
+    ``stability.png``, ``suspension_travel.png``, ``wheel_height.png`` and ``terrain.png`` (the
+    ground under the front wheels' tracks, 5 m beyond the run's base x at either end).
+
+    Args:
+        table: The run's data-contract table (:meth:`swmr.result_writer.ResultWriter.plot_table`).
+        scenario: The run's :class:`swmr.maneuver.Scenario` (its robot and terrain).
+        folder: Where the PNG files go (created if needed).
+        info: The run's facts (``Result.info``): the ``wheel_lift_off`` check's intervals are
+            shaded in ``stability.png``; None: from the table's zero tire forces.
+        note: Called with one line when a figure is skipped (a heightmap smaller than the plotted
+            range, say); default: :func:`warnings.warn`.
+    """
+    from swmr.errors import SwmrError
+
+    params, folder = scenario.robot, Path(folder)
+    paths = plot_responses(table, folder, params.arm_names, {a.name: a.labels for a in params.arms})
+    paths.append(plot_stability(table, folder / "stability.png", _check_intervals(info or {}, "wheel_lift_off")))
+    paths.append(plot_suspension_travel(table, folder / "suspension_travel.png", params.suspension_stroke))
+    paths.append(plot_wheel_height(table, folder / "wheel_height.png", params.wheel.radius))
+    ys = {w: params.wheel.position(w)[1] for w in ("FR", "FL")}
+    base_x = table["base_x"].to_numpy(dtype=float)
+    base_x = base_x[np.isfinite(base_x)]  # a diverged run's last row is NaN
+    x0, x1 = float(base_x[0]) - 5, float(base_x[-1]) + 5
+    try:
+        paths.append(plot_terrain(scenario.terrain, {"right": ys["FR"], "left": ys["FL"]}, (x0, x1),
+                                  folder / "terrain.png"))
+    except SwmrError as err:  # e.g. a heightmap smaller than the plotted range
+        (note or warnings.warn)(f"terrain figure skipped: {err}")
+    return paths

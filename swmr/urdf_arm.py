@@ -277,7 +277,8 @@ class ArmSpec:
         sha256: The file's SHA-256 (derived when None; when given, the file must still have it:
             a result's ``robot.json`` records it, so that a changed file is refused on load).
         joint_labels: The role of each chain joint, proximal first, shown in the figures'
-            legends; non-empty and distinct. None (the default): the file's joint names.
+            legends; non-empty and distinct. None (the default): the file's joint names, derived
+            by :attr:`labels` (the field stays None).
 
     Derived on construction:
         n_joints: Number of movable joints on the chain.
@@ -359,9 +360,19 @@ class ArmSpec:
         set_("locked", locked)
         set_("sha256", checked_sha256(self.urdf, self.sha256))
         _build(self, read_urdf(self.urdf))
+        # the field keeps what was given (None: not set), the default is derived by `labels`: a
+        # replace() of tip or urdf takes the new chain's joint names
+        if self.joint_labels is not None:
+            set_("joint_labels", checked_joint_labels(self.joint_labels, self.n_joints))
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        """The role of each chain joint, proximal first, in the figures' legends: ``joint_labels``
+        when given, else the file's joint names (``joint_names`` without the ``<name>_`` prefix)."""
+        if self.joint_labels is not None:
+            return self.joint_labels
         prefix = len(self.name) + 1  # joint_names are <name>_<the file's name>
-        labels = self.joint_labels if self.joint_labels is not None else tuple(j[prefix:] for j in self.joint_names)
-        set_("joint_labels", checked_joint_labels(labels, self.n_joints))
+        return tuple(j[prefix:] for j in self.joint_names)
 
     def urdf_parts(self, parent: str = "base") -> tuple[list[yourdfpy.Link], list[yourdfpy.Joint]]:
         """The arm's links and joints (prefixed, fresh copies), with its mount joint from ``parent``.

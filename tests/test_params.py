@@ -142,6 +142,7 @@ def _full_arm(arm: ArmParams) -> ArmParams:
         link_inertias=tuple(tuple(map(tuple, arm.link_inertia(j))) for j in range(n)),
         link_coms=tuple(tuple(arm.link_com(j)) for j in range(n)),
         joint_limits=arm.position_limits,
+        joint_labels=arm.labels,
     )
 
 

@@ -18,13 +18,14 @@ import pytest
 
 from swmr.errors import ParameterError
 from swmr.maneuver import Scenario
-from swmr.params import PAPER, WHEEL_NAMES, ArmParams, JointType, puma_arm
+from swmr.params import PAPER, WHEEL_NAMES, ArmParams, puma_arm, with_value
 from swmr.params_io import params_from_dict, params_to_dict
 from swmr.plots import (
     WRENCH_FRAME,
     response_figures,
     suspension_travel_figure,
     wheel_height_figure,
+    write_run_figures,
 )
 from swmr.scenario_file import load_scenario
 from swmr.simulate import simulate
@@ -38,8 +39,9 @@ UR5 = (importlib.metadata.distribution("example-robot-data").locate_file(
 
 
 def test_the_paper_arms_are_waist_shoulder_elbow():
-    assert [a.joint_labels for a in PAPER.arms] == [("waist", "shoulder", "elbow")] * 2
-    assert puma_arm("x", (0.0, 0.0, 0.0)).joint_labels == ("waist", "shoulder", "elbow")
+    assert [a.labels for a in PAPER.arms] == [("waist", "shoulder", "elbow")] * 2
+    assert puma_arm("x", (0.0, 0.0, 0.0)).labels == ("waist", "shoulder", "elbow")
+    assert [a.joint_labels for a in PAPER.arms] == [None, None]  # not set: derived by .labels
 
 
 @pytest.mark.parametrize("arm, labels", [
@@ -52,7 +54,28 @@ def test_the_paper_arms_are_waist_shoulder_elbow():
           joint_axes=((0.0, 0.0, -1.0), (1.0, 0.0, 0.0), (-1.0, 0.0, 0.0))), ("waist", "shoulder", "elbow")),
 ])
 def test_default_labels_of_other_arms(arm, labels):
-    assert ArmParams(name="a", mount=(0.0, 0.0, 0.0), **arm).joint_labels == labels
+    assert ArmParams(name="a", mount=(0.0, 0.0, 0.0), **arm).labels == labels
+
+
+def test_the_default_labels_follow_a_replaced_arm():
+    """The default is derived from the arm as it is, not frozen at construction: a replace() (or
+    with_value) of the joint types relabels, and a 2-link arm made from the paper's 3-link one is
+    not refused for the 3 default labels it never set. A label the user gave is kept."""
+    arm = PAPER.arms[0]
+    slider = dataclasses.replace(arm, joint_types=("prismatic", "revolute", "revolute"))
+    assert slider.joint_labels is None and slider.labels == ("joint1", "joint2", "joint3")
+    assert with_value(PAPER, "arms[0].joint_types", ("prismatic", "revolute", "revolute")).arms[0].labels == (
+        "joint1", "joint2", "joint3")
+    two = dataclasses.replace(arm, link_masses=(900.0, 600.0), link_lengths=(0.8, 3.0), link_radii=(0.2, 0.1),
+                              joint_types=None, joint_axes=None, link_directions=None, home=None)
+    assert two.labels == ("joint1", "joint2")
+    named = dataclasses.replace(arm, joint_labels=("yaw", "lift", "reach"))
+    assert dataclasses.replace(named, joint_types=("prismatic", "revolute", "revolute")).labels == (
+        "yaw", "lift", "reach")
+    with pytest.raises(ParameterError, match=r"arms\[0\]\.joint_labels\[1\].*not set: give the whole list"):
+        with_value(PAPER, "arms[0].joint_labels[1]", "lift")
+    assert with_value(PAPER, "arms[0].joint_labels", ["yaw", "lift", "reach"]).arms[0].labels == (
+        "yaw", "lift", "reach")
 
 
 @pytest.mark.parametrize("labels, field, why", [
@@ -74,10 +97,12 @@ def test_labels_round_trip_through_the_params_files_and_old_files_load():
     robot = dataclasses.replace(PAPER, arms=(arm, PAPER.arms[1]))
     data = json.loads(json.dumps(params_to_dict(robot)))  # as robot.json stores it
     assert data["arms"][0]["joint_labels"] == ["yaw", "lift", "reach"]
+    assert data["arms"][1]["joint_labels"] is None  # not set: written as not set, the default derived on load
     assert params_from_dict(data) == robot
+    assert params_from_dict(data).arms[1].labels == ("waist", "shoulder", "elbow")
     for a in data["arms"]:  # a file written before joint_labels existed
         del a["joint_labels"]
-    assert [a.joint_labels for a in params_from_dict(data).arms] == [("waist", "shoulder", "elbow")] * 2
+    assert [a.labels for a in params_from_dict(data).arms] == [("waist", "shoulder", "elbow")] * 2
 
 
 def test_labels_in_a_scenario_file_and_a_urdf_arm_default(tmp_path):
@@ -89,9 +114,13 @@ def test_labels_in_a_scenario_file_and_a_urdf_arm_default(tmp_path):
         'link_lengths = [0.8, 3.0]\njoint_labels = ["turret", "boom"]\n'
         f'[[robot.arms]]\nname = "ur5"\nurdf = "{UR5}"\nroot = "base_link"\ntip = "tool0"\nmount = [1.0, 0.0, 0.5]\n')
     armP, ur5 = load_scenario(path).robot.arms
-    assert armP.joint_labels == ("turret", "boom")
-    assert ur5.joint_labels == ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
-                                "wrist_1_joint", "wrist_2_joint", "wrist_3_joint")
+    assert armP.labels == ("turret", "boom")
+    assert ur5.joint_labels is None and ur5.labels == ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
+                                                       "wrist_1_joint", "wrist_2_joint", "wrist_3_joint")
+    # the default follows the chain: cut at the forearm, the arm has the first three joints
+    assert dataclasses.replace(ur5, tip="forearm_link", home=None).labels == (
+        "shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint")
+    assert dataclasses.replace(ur5, name="other").labels == ur5.labels  # the file's names, whatever the prefix
     assert params_from_dict(params_to_dict(load_scenario(path).robot)).arms == (armP, ur5)
     path.write_text(path.read_text().replace('joint_labels = ["turret", "boom"]', 'joint_labels = ["turret"]'))
     with pytest.raises(ParameterError, match=r"arms\[0\]\.joint_labels"):
@@ -109,7 +138,7 @@ def paper_run(paper_robot):
 
 @pytest.fixture(scope="module")
 def figures(paper_run):
-    labels = {a.name: a.joint_labels for a in PAPER.arms}
+    labels = {a.name: a.labels for a in PAPER.arms}
     return response_figures(paper_run.df, PAPER.arm_names, labels)
 
 
@@ -171,13 +200,30 @@ def test_wrench_titles_name_the_frame(figures):
 
 @pytest.mark.slow  # writes the 8 PNG files: 2-5 s
 def test_simulate_writes_the_new_figures(paper_run, tmp_path):
-    from swmr.cli.simulate_cmd import _figures
-
-    paths = _figures(paper_run.df, Scenario.paper(), tmp_path, paper_run.info)
+    paths = write_run_figures(paper_run.df, Scenario.paper(), tmp_path, paper_run.info)
     names = {p.name for p in paths}
     assert {"suspension_travel.png", "wheel_height.png", "arms.png", "interaction_wrench.png"} <= names
     for p in paths:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000
+
+
+@pytest.mark.slow  # writes 7 PNG files: about 2 s
+def test_a_terrain_that_cannot_be_drawn_is_one_note_and_the_other_figures_are_written(paper_run, tmp_path):
+    """A terrain figure that fails (a heightmap smaller than the plotted range, say) is skipped with
+    one line to ``note`` (the CLI's stderr); the run's other figures are written."""
+    from types import SimpleNamespace
+
+    from swmr.errors import SwmrError
+
+    class Unplottable:
+        def height(self, x, y):
+            raise SwmrError("x = 12 m is off the heightmap")
+
+    notes = []
+    scenario = SimpleNamespace(robot=PAPER, terrain=Unplottable())
+    paths = write_run_figures(paper_run.df, scenario, tmp_path, paper_run.info, note=notes.append)
+    assert notes == ["terrain figure skipped: x = 12 m is off the heightmap"]
+    assert "terrain.png" not in {p.name for p in paths} and len(paths) == 7
 
 
 def test_suspension_travel_curves_are_the_columns(paper_run):
@@ -237,6 +283,26 @@ def test_wheel_height_shading_on_a_synthetic_table():
     assert "2 lift-off(s), 0.4 s in the air" in bl.get_title()
 
 
+def test_wheel_height_shades_nothing_at_a_diverged_last_row():
+    """A diverged run's last row is NaN: it is neither in contact nor in the air, so no false
+    lift-off is shaded at the end; the wheel in contact up to it is shaded green up to that row's
+    time (the last known state lasts to the next sample), and one that lifted off before it stays
+    in the air to the end."""
+    t = np.arange(6) * 0.1
+    df = pd.DataFrame({"t": t})
+    for w in WHEEL_NAMES:
+        df[f"wheel_z_{w}"], df[f"terrain_{w}"], df[f"contact_{w}"] = 0.5 + 0.01 * t, 0.0 * t, 1.0
+        df.loc[5, [f"wheel_z_{w}", f"terrain_{w}", f"contact_{w}"]] = np.nan
+    df["contact_BL"] = [1.0, 1.0, 1.0, 0.0, 0.0, np.nan]
+    fig = wheel_height_figure(df, PAPER.wheel.radius)
+    for ax, w in zip(fig.axes, WHEEL_NAMES):
+        if w == "BL":
+            assert _spans(ax, "lift-off BL") == [[t[3], t[5]]] and _spans(ax, "contact BL") == [[t[0], t[3]]]
+        else:
+            assert _spans(ax, f"lift-off {w}") == [] and _spans(ax, f"contact {w}") == [[t[0], t[5]]]
+            assert "0 lift-off(s), 0 s in the air" in ax.get_title()
+
+
 @pytest.mark.slow  # 7 s of the tip-over scenario: about 1 s
 def test_lift_off_shading_is_where_the_contact_flag_is_zero(paper_robot):
     """scenarios/tipover.toml up to 7 s: BR lifts off and lands again (6.29 to 6.56 s), FL and BL
@@ -275,6 +341,7 @@ def test_importing_swmr_leaves_the_matplotlib_backend_alone(tmp_path):
     assert (tmp_path / "x.png").read_bytes()[:4] == b"\x89PNG"
 
 
+@pytest.mark.slow  # parses every module of the package: about 0.8 s
 def test_no_module_switches_the_backend_or_uses_pyplot():
     """Every figure of the package (simulate's, the tilt table's, verify's, the sweep report's) is
     built on its own canvas (swmr.plots.new_figure): no module calls matplotlib.use or imports pyplot,

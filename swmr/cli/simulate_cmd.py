@@ -50,30 +50,9 @@ def rescue_folders(scenario_name: str) -> list[Path]:
     return [Path.cwd() / name, Path(tempfile.gettempdir()) / name]
 
 
-def _lift_off(info: dict) -> dict | None:
-    """The ``wheel_lift_off`` check's intervals of the run's ``info``, or None."""
-    return next((c.get("intervals") for c in info.get("checks", []) if c.get("name") == "wheel_lift_off"), None)
-
-
-def _figures(table, scenario, folder: Path, info: dict | None = None) -> list[Path]:
-    """The PNG figures of ``table`` (the writer's plot table) in ``folder``; ``info`` the run's facts
-    (the lift-off intervals shaded in ``stability.png``)."""
-    from swmr.errors import SwmrError
-    from swmr.plots import plot_responses, plot_stability, plot_suspension_travel, plot_terrain, plot_wheel_height
-
-    params = scenario.robot
-    paths = plot_responses(table, folder, params.arm_names, {a.name: a.joint_labels for a in params.arms})
-    paths.append(plot_stability(table, folder / "stability.png", _lift_off(info or {})))
-    paths.append(plot_suspension_travel(table, folder / "suspension_travel.png", params.suspension_stroke))
-    paths.append(plot_wheel_height(table, folder / "wheel_height.png", params.wheel.radius))
-    ys = {w: params.wheel.position(w)[1] for w in ("FR", "FL")}
-    x0, x1 = float(table["base_x"].iloc[0]) - 5, float(table["base_x"].iloc[-1]) + 5
-    try:
-        paths.append(plot_terrain(scenario.terrain, {"right": ys["FR"], "left": ys["FL"]}, (x0, x1),
-                                  folder / "terrain.png"))
-    except SwmrError as err:  # e.g. a heightmap smaller than the plotted range
-        click.echo(f"terrain figure skipped: {err}", err=True)
-    return paths
+def _warn(line: str) -> None:
+    """A line on stderr (a figure skipped, say)."""
+    click.echo(line, err=True)
 
 
 @click.command("simulate")
@@ -164,10 +143,13 @@ def simulate_cmd(scenario_file, duration, dt, rtol, out_dir, fmt, no_plot, view,
                 writer.add_heightmap(scenario.terrain)
             writer.finish(info)  # the data files first: the figures then reuse the memory that took
             if not no_plot:
+                from swmr.plots import write_run_figures  # matplotlib only when drawing
+
                 table = writer.plot_table()
                 release_memory()
                 # best-effort: figures that fail are a warning, the data are saved
-                failed = writer.add(lambda folder: _figures(table, scenario, folder, info), optional=True)
+                failed = writer.add(lambda folder: write_run_figures(table, scenario, folder, info, note=_warn),
+                                    optional=True)
                 if failed is not None:
                     click.echo(f"warning: figures not written: {type(failed).__name__}: {failed}", err=True)
                 del table
