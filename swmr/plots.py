@@ -20,6 +20,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from swmr.checks import intervals
 from swmr.params import WHEEL_NAMES
 
 WRENCH_FRAME = "world frame, at joint 1"
@@ -176,15 +177,6 @@ def plot_responses(df, out_dir: Path, arm_names: Sequence[str] | None = None,
 # --- wheels: suspension travel, height against the terrain, contact -------------------------------
 
 
-def runs(t: np.ndarray, flag: np.ndarray) -> list[list[float]]:
-    """``[t_start, t_end]`` [s] of each run of samples where ``flag`` is true: from the run's first
-    sample to the first sample after it (or the last sample, if the run lasts to the end)."""
-    t = np.asarray(t, dtype=float)
-    flag = np.asarray(flag, dtype=bool)
-    edges = np.flatnonzero(np.diff(np.concatenate(([0], flag.astype(int), [0]))))
-    return [[float(t[a]), float(t[min(b, len(t) - 1)])] for a, b in zip(edges[::2], edges[1::2])]
-
-
 def contact_flags(df) -> dict[str, np.ndarray]:
     """Per wheel, whether it touches the ground at each sample: the column ``contact_W`` (1.0 in
     contact) where the table has it, else ``tire_force_W > 0`` (the tire force is exactly 0 in the
@@ -208,10 +200,10 @@ def known_rows(df) -> dict[str, np.ndarray]:
 
 def lift_off_intervals(df) -> dict[str, list[list[float]]]:
     """Per wheel, ``[t_start, t_end]`` [s] of each run of samples with zero tire force in the table
-    ``df``, as the ``wheel_lift_off`` check times them: from the first sample in the air to the first
-    back on the ground (or the last sample)."""
+    ``df``, as the ``wheel_lift_off`` check times them (:func:`swmr.checks.intervals`): from the first
+    sample in the air to the first back on the ground (or the last sample)."""
     t = df["t"].to_numpy(dtype=float)
-    return {w: runs(t, df[f"tire_force_{w}"].to_numpy(dtype=float) == 0.0) for w in WHEEL_NAMES}
+    return {w: intervals(t, df[f"tire_force_{w}"].to_numpy(dtype=float) == 0.0) for w in WHEEL_NAMES}
 
 
 def suspension_travel_figure(df, stroke: float | None = None) -> Figure:
@@ -263,8 +255,9 @@ def wheel_height_figure(df, wheel_radius: float | None = None) -> Figure:
     terrain by the tire's deflection while in contact).
 
     The intervals in contact (:func:`contact_flags`) are shaded green, those in the air (lift-off)
-    red, each from its first sample to the first sample of the next (:func:`runs`); the shading
-    patches have the gid ``contact W`` and ``lift-off W``. Rows whose contact is not known
+    red, each from its first sample to the first sample of the next (the checks' rule,
+    :func:`swmr.checks.intervals`); the shading patches have the gid ``contact W`` and
+    ``lift-off W``. Rows whose contact is not known
     (:func:`known_rows`: a diverged run's NaN last row) are shaded neither way.
     """
     t = df["t"].to_numpy(dtype=float)
@@ -278,8 +271,8 @@ def wheel_height_figure(df, wheel_radius: float | None = None) -> Figure:
         if wheel_radius is not None:
             ax.plot(t, z - wheel_radius, lw=1.0, ls="--", color="tab:blue", label="wheel bottom")
         ax.plot(t, df[f"terrain_{w}"].to_numpy(dtype=float), lw=1.2, color="saddlebrown", label=f"terrain_{w}")
-        air = runs(t, known[w] & ~flags[w])
-        for k, (t0, t1) in enumerate(runs(t, known[w] & flags[w])):
+        air = intervals(t, known[w] & ~flags[w])
+        for k, (t0, t1) in enumerate(intervals(t, known[w] & flags[w])):
             ax.axvspan(t0, t1, color=CONTACT_RGB, alpha=0.12, lw=0, label="in contact" if k == 0 else None,
                        gid=f"contact {w}")
         for k, (t0, t1) in enumerate(air):

@@ -22,6 +22,7 @@ from swmr.params import PAPER, WHEEL_NAMES, ArmParams, puma_arm, with_value
 from swmr.params_io import params_from_dict, params_to_dict
 from swmr.plots import (
     WRENCH_FRAME,
+    lift_off_intervals,
     response_figures,
     suspension_travel_figure,
     wheel_height_figure,
@@ -255,7 +256,7 @@ def _spans(ax, gid: str) -> list[list[float]]:
 
 def _zero_runs(t: np.ndarray, flag: np.ndarray) -> list[list[float]]:
     """The intervals where ``flag`` is 0, counted sample by sample: from the first 0 to the next 1
-    (or the last sample). Independent of swmr.plots.runs."""
+    (or the last sample). Independent of swmr.checks.intervals."""
     out, start = [], None
     for k, f in enumerate(flag):
         if f == 0.0 and start is None:
@@ -308,8 +309,12 @@ def test_lift_off_shading_is_where_the_contact_flag_is_zero(paper_robot):
     """scenarios/tipover.toml up to 7 s: BR lifts off and lands again (6.29 to 6.56 s), FL and BL
     lift off for good (from 6.63 and 6.58 s). Each wheel's red spans are exactly the runs of
     ``contact_W == 0``; FR never leaves the ground."""
-    df = simulate(load_scenario(SCENARIOS / "tipover.toml"), duration=7.0, robot=paper_robot).df
+    run = simulate(load_scenario(SCENARIOS / "tipover.toml"), duration=7.0, robot=paper_robot)
+    df = run.df
     t = df["t"].to_numpy()
+    # stability.png's default shading (from the table) is the wheel_lift_off check's, to the bit
+    (check,) = [c for c in run.info["checks"] if c["name"] == "wheel_lift_off"]
+    assert lift_off_intervals(df) == check["intervals"]
     fig = wheel_height_figure(df, PAPER.wheel.radius)
     found = {}
     for ax, w in zip(fig.axes, WHEEL_NAMES):
