@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from swmr.frames import euler_xyz, nu_from_v, nudot_from_a, rotate
+from swmr.frames import base_rotation, euler_xyz, nu_from_v, nudot_from_a, rotate
 from swmr.params import WHEEL_NAMES
 
 
@@ -36,7 +36,8 @@ def wheel_values(centre: np.ndarray, ground: np.ndarray, radius: float, penetrat
     """The :data:`WHEEL_BLOCK` values of one sample: ``[deflection (4), centre x (4), centre y (4)]``.
 
     Args:
-        centre: World wheel centres, ``(4, 3)`` [m].
+        centre: World wheel centres, ``(4, 3)`` [m] (or a stack ``(n, 4, 3)``, then every
+            argument and the result get the leading ``n``).
         ground: Ground height under each wheel centre, ``(4,)`` [m].
         radius: Wheel radius [m].
         penetration: With tire traction, the tire law's penetration per wheel (the disc's depth below
@@ -45,8 +46,8 @@ def wheel_values(centre: np.ndarray, ground: np.ndarray, radius: float, penetrat
 
     The deflection is the penetration where it is > 0, else 0 (in the air); NaN stays NaN.
     """
-    pen = ground + radius - centre[:, 2] if penetration is None else np.asarray(penetration, dtype=float)
-    return np.concatenate((np.maximum(pen, 0.0), centre[:, 0], centre[:, 1]))
+    pen = ground + radius - centre[..., 2] if penetration is None else np.asarray(penetration, dtype=float)
+    return np.concatenate((np.maximum(pen, 0.0), centre[..., 0], centre[..., 1]), axis=-1)
 
 
 def channel_values(robot, R: np.ndarray, q: np.ndarray, v: np.ndarray, a: np.ndarray, wheels: np.ndarray,
@@ -115,3 +116,62 @@ def tip_poses(robot, q: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
             pos[name][i] = M.translation
             rot[name][i] = M.rotation
     return {name: (pos[name], euler_xyz(rot[name])) for name, _ in arms}
+
+
+def disc_deflection(centre: np.ndarray, axle: np.ndarray, contact: np.ndarray, radius: float) -> np.ndarray:
+    """Tire traction's deflection ``max(pen, 0)`` [m] from the wheel centre ``c``, the unit axle ``a``
+    and the contact point ``p`` (world, ``(..., 3)`` [m]), without the terrain.
+
+    :mod:`swmr.tire` puts ``p = c - R u + pen n`` with ``u`` the unit direction of ``n`` across the
+    axle and ``nu = |n - (n . a) a|``. So ``d = p - c`` has ``d . a = pen (n . a)`` and, across the axle,
+    ``|d_perp| = R - pen nu``: with ``L = R - |d_perp|``, ``pen = sign(L) sqrt(L^2 + (d . a)^2)``
+    (``nu^2 + (n . a)^2 = 1``). ``|d| < R`` exactly when ``pen > 0`` (``|d|^2 = R^2 - 2 R pen nu + pen^2``);
+    elsewhere (in the air, or the wheel lying flat high up, whose contact is the ground under its
+    centre) the deflection is 0. NaN stays NaN.
+    """
+    d = np.asarray(contact, dtype=float) - np.asarray(centre, dtype=float)
+    along = np.sum(d * axle, axis=-1)
+    across = np.linalg.norm(d - along[..., None] * axle, axis=-1)
+    pen = np.hypot(radius - across, along)
+    inside = np.linalg.norm(d, axis=-1) < radius
+    return np.where(np.isnan(pen), np.nan, np.where(inside, pen, 0.0))
+
+
+def channels_of_table(robot, q: np.ndarray, v: np.ndarray, a: np.ndarray, df) -> dict[str, np.ndarray]:
+    """The derived channels (no base points: a table without them names none) of a table written
+    before they were recorded, rebuilt from what it holds: :func:`channel_values` of the state
+    ``q, v, a`` (``(n, nq)``, ``(n, nv)``) and, per wheel W, the columns ``wheel_z_W``, ``terrain_W``,
+    ``tire_force_W`` (and, with tire traction, the contact point ``contact_x_W``.. of the tire),
+    the wheel centres' x, y (and the axles) by forward kinematics of ``q``.
+
+    The recorder takes the same inputs from the evaluation of each sample, so the rebuilt columns
+    are the recorded ones up to rounding (the wheel centres: Pinocchio's placements against the
+    dynamics' own sums, ~1e-16 m).
+    """
+    model = robot.model
+    data = model.createData()
+    tire_traction = robot.params.traction == "tire"
+    radius = robot.params.wheel.radius
+    n = len(q)
+    col = lambda name: np.column_stack([df[f"{name}_{w}"].to_numpy(dtype=float) for w in WHEEL_NAMES])  # noqa: E731
+    ground, tire = col("terrain"), col("tire_force")
+    centre, axle = np.full((n, 4, 3), np.nan), np.full((n, 4, 3), np.nan)
+    for i in range(n):
+        if not np.all(np.isfinite(q[i])):
+            continue
+        pin.framesForwardKinematics(model, data, q[i])
+        for k, w in enumerate(WHEEL_NAMES):
+            if tire_traction:  # where swmr.traction takes the wheel: its spin joint
+                M = data.oMi[robot.wheels[w].spin.joint_id]
+                axle[i, k] = M.rotation[:, 1]
+            else:
+                M = data.oMf[robot.wheels[w].frame_id]
+            centre[i, k] = M.translation
+    if tire_traction:
+        contact = np.stack([col(f"contact_{c}") for c in "xyz"], axis=-1)
+        penetration = disc_deflection(centre, axle, contact, radius)
+    else:
+        centre[:, :, 2] = col("wheel_z")  # the height the recorder took (and the tire law used)
+        penetration = None
+    wheels = wheel_values(centre, ground, radius, penetration)
+    return channel_values(robot, base_rotation(q), q, v, a, wheels, ground, tire, tire_traction, {})

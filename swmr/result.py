@@ -247,6 +247,12 @@ class Result:
         times not increasing; NaN or inf (allowed only in the last row of a diverged run's
         accelerations and table).
 
+        A table written before swmr recorded the derived channels (:func:`channel_columns`) gets
+        them rebuilt from the folder (:func:`swmr.channels.channels_of_table`: the state, the
+        wheel heights, ground heights and tire forces, forward kinematics); their names are then
+        in ``info["derived_on_load"]``. Base points are not rebuilt: such a folder names none.
+        Any other column missing is refused.
+
         Raises:
             ResultFileError: On any of the above.
         """
@@ -273,7 +279,8 @@ class Result:
         from swmr.model import build_robot
 
         try:
-            model = build_robot(params).model
+            robot = build_robot(params)
+            model = robot.model
         except SwmrError as err:
             raise ResultFileError(d / "robot.json", f"describes no buildable robot: {err}") from None
         lenient = status in ("diverged", "stopped")  # the last row may hold the NaN that stopped it
@@ -284,11 +291,29 @@ class Result:
             df = _read_table(d / tables[0], io.BytesIO(raw(tables[0])), len(t), params, lenient)
         if not np.array_equal(df["t"].to_numpy(), t):
             raise ResultFileError(d / tables[0], "column t differs from state.npz's t")
+        df, derived = _with_derived_channels(robot, params, t, q, v, a, df)
         if summary.get("samples") != len(t):
             raise ResultFileError(d / "summary.json", f"samples = {summary.get('samples')!r}, state.npz has {len(t)}")
         info = {k: v for k, v in summary.items()
                 if k not in ("scenario", "duration", "samples", "channels", "stability", "metrics")}
+        if derived:
+            info["derived_on_load"] = derived
         return cls(t, q, v, a, df, params, summary["scenario"], info)
+
+
+def _with_derived_channels(robot, params: RobotParams, t, q, v, a, df: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
+    """``df`` with the derived channels it lacks (a folder written before swmr recorded them) rebuilt
+    from the folder's state and columns (:func:`swmr.channels.channels_of_table`), in the contract's
+    order, and the names of the rebuilt columns (``[]``: the table had them all)."""
+    from swmr.channels import channels_of_table
+
+    missing = [c for c in channel_columns(params.arm_names, params.traction) if c not in df.columns]
+    if not missing:
+        return df, []
+    rebuilt = channels_of_table(robot, q, v, a, df)
+    df = pd.concat([df, pd.DataFrame({c: rebuilt[c] for c in missing}, index=df.index)], axis=1)
+    expected = contract_columns(params.arm_names, [arm.n_joints for arm in params.arms], params.traction)
+    return df[list(expected) + [c for c in df.columns if c not in expected]], missing
 
 
 JSON_MAX_BYTES = 16 << 20
@@ -397,13 +422,11 @@ def _read_table(path: Path, source, n: int, params: RobotParams, lenient: bool) 
         raise ResultFileError(path, f"has {len(df)} rows, state.npz {n}")
     expected = contract_columns(params.arm_names, [a.n_joints for a in params.arms], params.traction)
     missing = [c for c in expected if c not in df.columns]
-    if missing:
-        channels = channel_columns(params.arm_names, params.traction)
-        if all(c in channels for c in missing):
-            raise ResultFileError(path, f"lacks the column(s) {missing[:5]} of the data contract: it was written by "
-                                  "an swmr before these channels (susp_travel_W, contact_W, base_ax, <arm>_tip_x, ...); "
-                                  "run the scenario again to get them")
-        raise ResultFileError(path, f"lacks the column(s) {missing[:5]} of the data contract")
+    channels = channel_columns(params.arm_names, params.traction)
+    if any(c not in channels for c in missing):  # the derived channels alone are rebuilt (Result.load)
+        raise ResultFileError(path, f"lacks the column(s) {[c for c in missing if c not in channels][:5]} of the data "
+                              "contract (only the derived channels, susp_travel_W .. <arm>_tip_yaw, can be rebuilt "
+                              "from the rest of a folder)")
     df = _typed_columns(path, df)
     numbers = [c for c in df.columns if c not in TEXT_COLUMNS and c not in INT_COLUMNS and c not in STABILITY_MEASURES]
     _check_finite(path, "the table", df[numbers].to_numpy(), lenient)

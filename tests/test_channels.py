@@ -12,8 +12,8 @@ import pinocchio as pin
 import pytest
 
 from swmr import standard_maneuvers
-from swmr.errors import ParameterError, ResultFileError
-from swmr.frames import base_rotation, rotation_from_euler_xyz
+from swmr.errors import ParameterError
+from swmr.frames import base_rotation
 from swmr.maneuver import Maneuver, QuinticTrajectory, Scenario, SpeedProfile
 from swmr.model import build_robot
 from swmr.params import PAPER, WHEEL_NAMES
@@ -85,6 +85,17 @@ def _central(y: np.ndarray, h: float) -> np.ndarray:
     d = np.full_like(y, np.nan)
     d[1:-1] = (y[2:] - y[:-2]) / (2.0 * h)
     return d
+
+
+def _rx_ry_rz(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """The paper's ``Rx(roll) Ry(pitch) Rz(yaw)`` from the three elementary rotations (right-handed)."""
+    c, s = math.cos(roll), math.sin(roll)
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    c, s = math.cos(pitch), math.sin(pitch)
+    ry = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    c, s = math.cos(yaw), math.sin(yaw)
+    rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return rx @ ry @ rz
 
 
 # --- the column list --------------------------------------------------------------------------------
@@ -167,6 +178,14 @@ def test_tire_deflection_contact_flag_and_point_follow_the_paper_tire_law(runs):
         airborne = df["contact_FL"].to_numpy() == 0.0
         assert 0.15 < airborne.sum() * sc.output_dt < 0.25, engine
         assert np.all(df["tire_deflection_FL"][airborne] >= 0.0)
+        # the paper's law (its eq. 28, swmr.forces.tire_force) from the deflection column: PAPER's
+        # tire damping is 0, so the force is kt * deflection exactly where in contact (rounding: 1e-9 N
+        # of forces of ~1e3 N), and a force > 0 needs a deflection > 0
+        assert PAPER.tire.damping == 0.0
+        for w in WHEEL_NAMES:
+            force, defl = df[f"tire_force_{w}"].to_numpy(), df[f"tire_deflection_{w}"].to_numpy()
+            np.testing.assert_allclose(force, PAPER.tire.stiffness * defl, rtol=1e-12, atol=1e-9)
+            assert np.all(defl[force > 0.0] > 0.0)
     r = out["python"]
     robot = build_robot(PAPER)
     data = robot.model.createData()
@@ -176,6 +195,47 @@ def test_tire_deflection_contact_flag_and_point_follow_the_paper_tire_law(runs):
             centre = data.oMf[robot.wheels[w].frame_id].translation
             got = [r.df[f"contact_{c}_{w}"].iloc[k] for c in "xy"]
             np.testing.assert_allclose(got, centre[:2], rtol=0, atol=1e-12)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_the_recorded_deflection_gives_the_recorded_tire_force_through_the_damped_law(engine):
+    """The paper's tire law ``F = max(kt d + ct dd/dt, 0)`` where ``d > 0``, else 0 (its eq. 28), with a
+    tire damping ct > 0 (PAPER's is 0, which leaves the rate term untested): d is the table's
+    tire_deflection_W and dd/dt = grad(h) . v_xy - v_z of the wheel centre, its velocity from
+    Pinocchio's frame velocity (LOCAL_WORLD_ALIGNED, fresh Data) of the recorded (q, v) and the slope
+    from the terrain. 0.3 s over the bump at 8 m/s: the wheels hit it and FL unloads. Rounding: the
+    force is ~1e3 N from products of ~1e6 N/m and ~1e-3 m; 1e-9 relative, 1e-6 N absolute."""
+    import dataclasses
+
+    damping = 20000.0  # [N s/m]
+    params = dataclasses.replace(PAPER, tire=dataclasses.replace(PAPER.tire, damping=damping))
+    sc = bump_scenario().replace(robot=params, maneuver=Maneuver(speed=SpeedProfile.constant(8.0)), base_points={})
+    r = simulate(sc, engine=engine)
+    df = r.df
+    robot = build_robot(params)
+    model = robot.model
+    kt = params.tire.stiffness
+    checked = rate_mattered = 0
+    for k in range(len(r.t)):
+        data = model.createData()
+        pin.forwardKinematics(model, data, r.q[k], r.v[k])
+        for w in WHEEL_NAMES:
+            fid = robot.wheels[w].frame_id
+            pin.updateFramePlacement(model, data, fid)
+            centre = data.oMf[fid].translation
+            vel = pin.getFrameVelocity(model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear
+            _, hx, hy = (float(x[0]) for x in sc.terrain.height_and_slope(np.array([centre[0]]), np.array([centre[1]])))
+            rate = hx * vel[0] + hy * vel[1] - vel[2]
+            d = df[f"tire_deflection_{w}"].iloc[k]
+            force = df[f"tire_force_{w}"].iloc[k]
+            expected = max(kt * d + damping * rate, 0.0) if d > 0.0 else 0.0
+            assert force == pytest.approx(expected, rel=1e-9, abs=1e-6), (k, w)
+            if force > 0.0:
+                assert d > 0.0
+                checked += 1
+                rate_mattered += abs(damping * rate) > 1e-6 * force + 1e-3  # far above the tolerance
+    assert checked > 500 and rate_mattered > 500, (checked, rate_mattered)  # the rate term is exercised
 
 
 @pytest.mark.slow
@@ -289,7 +349,7 @@ def test_a_base_points_acceleration_is_the_derivative_of_its_velocity(runs, robo
 def test_tip_pose_is_pinocchios_frame_placement(runs, robot):
     """<arm>_tip_* against pinocchio.updateFramePlacement of the frame <arm>_tip on a fresh Data
     (after forwardKinematics): the position to 1e-12 m, and Rx(roll) Ry(pitch) Rz(yaw) of the columns
-    (swmr.frames.rotation_from_euler_xyz) equal to the frame's rotation to 1e-12."""
+    (built here from the elementary rotations, not by swmr) equal to the frame's rotation to 1e-12."""
     sc, out = runs
     model = robot.model
     for engine, r in out.items():
@@ -302,7 +362,7 @@ def test_tip_pose_is_pinocchios_frame_placement(runs, robot):
                 M = pin.updateFramePlacement(model, data, fid)
                 row = df.iloc[k]
                 np.testing.assert_allclose([row[f"{arm}_tip_{c}"] for c in "xyz"], M.translation, rtol=0, atol=1e-12)
-                R = rotation_from_euler_xyz(*(row[f"{arm}_tip_{c}"] for c in ("roll", "pitch", "yaw")))
+                R = _rx_ry_rz(*(row[f"{arm}_tip_{c}"] for c in ("roll", "pitch", "yaw")))
                 np.testing.assert_allclose(R, M.rotation, rtol=0, atol=1e-12)
         assert np.ptp(df["armR_tip_z"]) > 0.1 and np.ptp(df["armL_tip_yaw"]) > 0.1  # the arms moved
 
@@ -369,12 +429,20 @@ def test_the_base_points_table_of_a_scenario_file(tmp_path):
         load_scenario(f)
 
 
-def test_a_result_folder_written_before_the_channels_is_refused_clearly(tmp_path, runs):
+def test_a_result_folder_written_before_the_channels_gets_them_rebuilt_but_no_base_points(tmp_path, runs):
+    """A folder without the derived channels (written before them) loads with them rebuilt from the
+    state and the table (swmr.channels.channels_of_table) to 1e-12 of each column's scale (at least 1
+    in its unit; measured: 6e-17 m on the contact points, 0 elsewhere), named in info["derived_on_load"];
+    the base point's columns cannot be known and are absent, as they were."""
     sc, out = runs
     r = out["compiled"]
-    old = r.df.drop(columns=list(channel_columns(sc.robot.arm_names, "paper", sc.base_points)))
+    derived = list(channel_columns(sc.robot.arm_names, "paper"))
+    old = r.df.drop(columns=derived + ["seat_ax", "seat_ay", "seat_az"])
     folder = Result(r.t, r.q, r.v, r.a, old, r.params, "old", dict(r.info)).save(tmp_path / "old")
-    with pytest.raises(ResultFileError, match="before these channels"):
-        Result.load(folder)
+    back = Result.load(folder)
+    assert back.info["derived_on_load"] == derived and "seat_ax" not in back.df.columns
+    for c in derived:
+        scale = max(float(np.abs(r.df[c]).max()), 1.0)
+        np.testing.assert_allclose(back.df[c], r.df[c], rtol=0, atol=1e-12 * scale, err_msg=c)
     back = Result.load(r.save(tmp_path / "new"))  # a folder of today loads, the base point's columns too
     np.testing.assert_array_equal(back.df["seat_az"], r.df["seat_az"])

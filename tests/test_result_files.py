@@ -652,3 +652,72 @@ def test_load_parses_the_bytes_it_verified_even_if_the_folder_is_swapped(run, tm
         np.testing.assert_array_equal(back.q, run.q)  # what r held when it was verified, not b's q
         np.testing.assert_array_equal(back.df.to_numpy(), run.df.to_numpy())
     assert swapped
+
+
+def _strip_derived_channels(folder: Path, params) -> list[str]:
+    """Make ``folder`` one written before issue 15: its table without the derived channels (the
+    text of timeseries.csv, other columns untouched byte for byte), the manifest re-signed."""
+    import pandas as pd
+
+    from swmr.result import channel_columns
+
+    path = folder / "timeseries.csv"
+    table = pd.read_csv(path, dtype=str, keep_default_na=False)
+    derived = [c for c in channel_columns(params.arm_names, params.traction) if c in table.columns]
+    table.drop(columns=derived).to_csv(path, index=False)
+    resign(folder)
+    return derived
+
+
+def _assert_rebuilt(back, result, derived) -> None:
+    """Every rebuilt column equals the recorded one to 1e-12 of its scale (the larger of its peak and
+    1 in its unit, so that a column near 0 is held to 1e-12 m, rad, m/s^2, ...): the inputs are the
+    same numbers, the wheel centres come from Pinocchio's placements instead of the dynamics' sums
+    (~1e-16 m apart) and the deflection of tire traction from the contact geometry (~1e-16 m)."""
+    assert back.info["derived_on_load"] == derived
+    assert list(back.df.columns) == list(result.df.columns)
+    for c in derived:
+        old, new = result.df[c].to_numpy(), back.df[c].to_numpy()
+        scale = max(float(np.nanmax(np.abs(old))), 1.0)
+        np.testing.assert_allclose(new, old, rtol=0, atol=1e-12 * scale, err_msg=c)
+        np.testing.assert_array_equal(np.isnan(new), np.isnan(old), err_msg=c)
+    kept = [c for c in result.df.columns if c not in derived]
+    assert back.df[kept].equals(result.df[kept])  # the columns the folder had: bit for bit
+
+
+def test_a_folder_written_before_the_derived_channels_loads_with_them_rebuilt(run, tmp_path):
+    """Paper traction: the travel and rate, deflection, contact flag and point, base acceleration,
+    angular velocity and acceleration, and the arms' tip poses, rebuilt on load from state.npz and the
+    table's wheel_z / terrain / tire_force columns; info says which columns were rebuilt."""
+    folder = run.save(tmp_path / "old")
+    derived = _strip_derived_channels(folder, run.params)
+    assert "susp_travel_FR" in derived and "contact_x_BL" in derived and "armL_tip_yaw" in derived
+    back = Result.load(folder)
+    _assert_rebuilt(back, run, derived)
+    assert "derived_on_load" not in Result.load(run.save(tmp_path / "new")).info  # a folder of today: nothing rebuilt
+
+
+def test_a_tire_traction_folder_without_the_derived_channels_loads_with_them_rebuilt(tmp_path):
+    """Tire traction: the deflection is the disc's depth below the terrain plane, rebuilt from the
+    recorded contact point and the wheel's placement and axle (swmr.channels.disc_deflection): no terrain
+    needed. The brake maneuver loads all four wheels."""
+    from swmr import standard_maneuvers
+
+    result = simulate(standard_maneuvers.brake(duration=0.2, brake_time=0.05))
+    assert result.df["tire_deflection_FR"].min() > 0.01
+    folder = result.save(tmp_path / "old")
+    derived = _strip_derived_channels(folder, result.params)
+    assert "tire_deflection_FR" in derived and "contact_x_FR" not in derived  # the tire's own contact point stays
+    _assert_rebuilt(Result.load(folder), result, derived)
+
+
+def test_a_folder_lacking_a_column_that_cannot_be_rebuilt_is_refused_naming_it(run, tmp_path):
+    import pandas as pd
+
+    folder = run.save(tmp_path / "old")
+    _strip_derived_channels(folder, run.params)
+    path = folder / "timeseries.csv"
+    pd.read_csv(path, dtype=str, keep_default_na=False).drop(columns=["tire_force_FR"]).to_csv(path, index=False)
+    resign(folder)
+    with pytest.raises(ResultFileError, match=r"lacks the column\(s\) \['tire_force_FR'\].*only the derived channels"):
+        Result.load(folder)
