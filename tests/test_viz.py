@@ -12,6 +12,7 @@ import pytest
 import umsgpack
 from click.testing import CliRunner
 
+from swmr.errors import ParameterError
 from swmr.maneuver import Scenario, SpeedProfile
 from swmr.simulate import simulate
 from swmr.terrain import PaperTerrain
@@ -487,6 +488,47 @@ def test_tip_trails_are_the_tip_frames_forward_kinematics(paper_robot, scenario,
     assert "the trail of each arm" in page  # the legend
     plain = Viewer(paper_robot, scenario.terrain).export_html(result, tmp_path / "p.html").read_text()
     assert all("/trails/" not in c.get("path", "") for c in _commands(plain))
+
+
+def test_a_tip_trail_is_the_recorded_tip_columns_else_the_recorders_kinematics(paper_robot, result):
+    """tip_trail takes the table's <arm>_tip_x/_y/_z where it has them (shifted columns come back
+    shifted: they are read, not recomputed) and, without a table or without those columns, computes
+    what the recorder records (the same numbers, to rounding: 1e-12 m)."""
+    from swmr.viz.scene import tip_trail
+
+    rows = np.arange(0, len(result.t), 50)
+    qs, table = result.q[rows], result.df.iloc[rows]
+    columns = [f"armR_tip_{c}" for c in "xyz"]
+    shifted = table.copy()
+    shifted[columns] += 1.0
+    np.testing.assert_array_equal(tip_trail(paper_robot, qs, "armR", shifted), table[columns].to_numpy() + 1.0)
+    computed = tip_trail(paper_robot, qs, "armR")
+    np.testing.assert_allclose(computed, table[columns].to_numpy(), rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(tip_trail(paper_robot, qs, "armR", table.drop(columns=columns)), computed)
+    with pytest.raises(ParameterError, match="one row per configuration"):
+        tip_trail(paper_robot, qs, "armR", table.iloc[:-1])
+
+
+def test_a_trail_leaves_out_the_rows_that_are_not_finite(paper_robot, scenario, result, tmp_path):
+    """A diverged run's NaN row (here the first and the last sample's tip columns) is left out of the
+    trail: meshcat gets only finite points, the others unchanged."""
+    df = result.df.copy()
+    nan_rows = [0, len(df) - 1]
+    for arm in ("armR", "armL"):
+        for c in "xyz":
+            df.loc[nan_rows, f"{arm}_tip_{c}"] = np.nan
+    broken = dataclasses.replace(result, df=df)
+    page = Viewer(paper_robot, scenario.terrain, trails=True).export_html(broken, tmp_path / "t.html").read_text()
+    anim = _commands(page)[-1]
+    fps = next(a["clip"]["fps"] for a in anim["animations"])
+    stride = int(round(1.0 / (fps * np.median(np.diff(result.t)))))
+    for arm in ("armR", "armL"):
+        recorded = df[[f"{arm}_tip_{c}" for c in "xyz"]].to_numpy()[::stride]
+        expected = recorded[np.all(np.isfinite(recorded), axis=1)]
+        points = _vertices(_set_object(page, f"/meshcat/trails/{arm}"))
+        assert len(expected) == len(recorded) - 1  # row 0 is an animation frame and is gone
+        assert np.all(np.isfinite(points))
+        np.testing.assert_allclose(points, expected, atol=4e-6)  # float32 at |x| < 64 m
 
 
 def test_the_page_has_the_timeline_and_its_clock(paper_robot, scenario, result, tmp_path):

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from swmr.channels import tip_poses
 from swmr.errors import ParameterError
 from swmr.model import Robot, build_robot
 from swmr.terrain import Heightmap, Terrain
@@ -92,19 +93,28 @@ def _grid_faces(nx: int, ny: int) -> np.ndarray:
     return np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
 
 
-def tip_trail(robot: Robot, qs: np.ndarray, arm: str) -> np.ndarray:
+def tip_trail(robot: Robot, qs: np.ndarray, arm: str, table=None) -> np.ndarray:
     """The world positions [m], shape ``(len(qs), 3)``, of an arm's tip frame (``<arm>_tip``, or a
-    URDF arm's tip link: :attr:`swmr.model.ArmRef.tip_frame_id`) at the configurations ``qs``
-    (forward kinematics of each row)."""
+    URDF arm's tip link: :attr:`swmr.model.ArmRef.tip_frame_id`) at the configurations ``qs``.
+
+    Args:
+        robot: The robot.
+        qs: Configurations ``(n, nq)``.
+        arm: The arm's name.
+        table: The result table's rows of those samples (a DataFrame of ``n`` rows, e.g.
+            ``result.df.iloc[rows]``) or None. Its recorded ``<arm>_tip_x``, ``_y``, ``_z`` columns are
+            the positions when it has them; otherwise they are computed as the recorder does
+            (:func:`swmr.channels.tip_poses` on ``qs``). A row that is not finite (a diverged run's
+            last sample) is NaN.
+    """
     if arm not in robot.arms:
         raise ParameterError("arm", arm, f"must be one of the robot's arms {list(robot.arms)}")
-    model, data = robot.model, robot.model.createData()
-    frame = robot.arms[arm].tip_frame_id
-    out = np.empty((len(qs), 3))
-    for k, q in enumerate(qs):
-        pin.framesForwardKinematics(model, data, q)
-        out[k] = data.oMf[frame].translation
-    return out
+    columns = [f"{arm}_tip_{c}" for c in "xyz"]
+    if table is not None and all(c in table.columns for c in columns):
+        if len(table) != len(qs):
+            raise ParameterError("table", len(table), f"must have one row per configuration ({len(qs)})")
+        return table[columns].to_numpy(dtype=float)
+    return tip_poses(robot, np.asarray(qs, dtype=float))[arm][0]
 
 
 def terrain_strip(terrain: Terrain, x_range: tuple[float, float], y_range: tuple[float, float], *,

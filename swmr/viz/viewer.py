@@ -333,7 +333,9 @@ class Viewer:
 
     def _setup_trails(self, result) -> None:
         """The line through each arm's tip positions at the animation frames (world, under ``/meshcat``
-        so that it shifts with the scene as the camera follows the base)."""
+        so that it shifts with the scene as the camera follows the base): the recorded
+        ``<arm>_tip_x/_y/_z`` columns (:func:`~swmr.viz.scene.tip_trail`), the rows that are not
+        finite (a diverged run's last sample) left out."""
         import meshcat.geometry as mg
 
         self.vis["trails"].delete()
@@ -341,7 +343,10 @@ class Viewer:
             return
         idx, _ = self._frames(result)
         for k, arm in enumerate(self.robot.arms):
-            points = tip_trail(self.robot, result.q[idx], arm)
+            points = tip_trail(self.robot, result.q[idx], arm, result.df.iloc[idx])
+            points = points[np.all(np.isfinite(points), axis=1)]
+            if not len(points):
+                continue
             rgb = TRAIL_RGB[k % len(TRAIL_RGB)]
             color = int(rgb[0] * 255) << 16 | int(rgb[1] * 255) << 8 | int(rgb[2] * 255)
             self.vis[f"trails/{arm}"].set_object(
