@@ -29,7 +29,7 @@ bottom with a play/pause button, a scrubber and the simulated time of the frame 
 (``t = 1.234 s``), over meshcat's own animation player (:func:`swmr.viz.page.timeline_html`).
 
 Tip trails (``trails=True``): a line per arm through its tip frame's world positions at the
-animation frames, from forward kinematics of the recorded ``q`` (:func:`swmr.viz.scene.tip_trail`).
+animation frames: the recorded ``<arm>_tip_x/_y/_z`` columns (:func:`swmr.viz.scene.tip_trail`).
 
 Force arrows (world frame): per wheel, the ground force on the wheel
 (``tire_force_<W>``, positive up) drawn vertically from the ground point under
