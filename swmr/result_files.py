@@ -131,6 +131,11 @@ def folder_path(directory: str | Path) -> Path:
     return p
 
 
+PID_WAIT = 1.0
+"""[s] How long a run refused by a :class:`FolderLock` waits for the holder's pid to appear in the
+lock file (the holder writes it just after taking the lock) before it names the holder "unknown"."""
+
+
 class FolderLock:
     """Exclusive right to write the result folder ``directory``, until :meth:`release`.
 
@@ -147,16 +152,20 @@ class FolderLock:
         self.directory = folder_path(directory)
         self.path = self.directory.parent / f".{self.directory.name}.lock"
         make_parents(self.directory)
+        deadline = time.monotonic() + PID_WAIT
         while True:
             fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
-                holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "unknown"
+                holder = os.pread(fd, 32, 0).decode(errors="replace").strip()
                 os.close(fd)
+                if not holder and time.monotonic() < deadline:  # locked, its pid not written yet
+                    time.sleep(0.005)
+                    continue
                 raise ResultFileError(
                     self.directory,
-                    f"another swmr run is writing this folder (pid {holder}, lock {self.path}); "
+                    f"another swmr run is writing this folder (pid {holder or 'unknown'}, lock {self.path}); "
                     "wait for it to finish or choose another --out") from None
             try:  # the file we locked must still be the one at the path (a releaser unlinks it)
                 same = os.stat(self.path, follow_symlinks=False).st_ino == os.fstat(fd).st_ino

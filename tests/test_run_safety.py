@@ -204,7 +204,7 @@ def test_sigterm_and_ctrl_c_save_an_interrupted_result(tmp_path):
     for sig in (signal.SIGTERM, signal.SIGINT):
         out = tmp_path / sig.name / "r"
         out.parent.mkdir()
-        runs[sig] = (out, start(out, "--duration", "60"))  # 12 000 steps: ~3 s, stopped well before
+        runs[sig] = (out, start(out, "--duration", "600"))  # 120 000 steps: ~10 s compiled, stopped well before
     for sig, (out, proc) in runs.items():
         wait_for(lambda: staging(out) or proc.poll() is not None)
         time.sleep(0.5)
@@ -268,3 +268,28 @@ def test_ctrl_c_in_the_api_raises_interrupted_with_the_samples(monkeypatch):
     assert len(partial) == 31 and partial.info["status"] == "interrupted" and partial.info["checks"]
     assert info.value.time == partial.t[-1]
     assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_a_refused_run_waits_for_the_holders_pid(tmp_path, monkeypatch):
+    """A run refused in the instant between the holder's flock and its pid write names the pid (it
+    waits for it up to PID_WAIT), and a lock without a pid after that is named "unknown"."""
+    import fcntl
+    import threading
+
+    import swmr.result_files as rf
+
+    out = tmp_path / "r"
+    fd = os.open(tmp_path / ".r.lock", os.O_RDWR | os.O_CREAT, 0o644)
+    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # the holder, before it writes its pid
+    writer = threading.Timer(0.1, lambda: os.pwrite(fd, b"4242\n", 0))
+    writer.start()
+    with pytest.raises(ResultFileError, match=r"another swmr run is writing this folder \(pid 4242, lock"):
+        rf.FolderLock(out)
+    writer.join()
+    os.ftruncate(fd, 0)
+    monkeypatch.setattr(rf, "PID_WAIT", 0.05)
+    t0 = time.monotonic()
+    with pytest.raises(ResultFileError, match=r"\(pid unknown, lock"):
+        rf.FolderLock(out)
+    assert time.monotonic() - t0 >= 0.05
+    os.close(fd)
