@@ -62,6 +62,7 @@ import numpy as np
 import pandas as pd
 
 from swmr.arm_geometry import arm_geometry_from_params
+from swmr.channels import channels_of_table
 from swmr.closed_form import ArmMotion, BaseMotion, arm_kinematics, arm_wrenches, skew
 from swmr.errors import EquilibriumNotFound, SimulationDiverged
 from swmr.forces import CourseKeeper, suspension_force, suspension_preload, tire_force
@@ -420,8 +421,11 @@ def simulate_analytical(
             # and corner heights, and their accelerations in a approximately (rotation terms left out)
             "note": "a[suspension] approximate: wheel minus base heave acceleration",
         }
+        t, q, v, a, df = np.array(ts), np.array(qs), np.array(vs), np.array(accs), pd.DataFrame(rows)
+        if rows:  # the derived channels (travel, tip poses, base accelerations, ...) from B's q, v, a
+            df = df.assign(**channels_of_table(robot, q, v, a, df))
         return Result(
-            t=np.array(ts), q=np.array(qs), v=np.array(vs), a=np.array(accs), df=pd.DataFrame(rows),
+            t=t, q=q, v=v, a=a, df=df,
             params=scenario.robot, scenario_name=scenario.name, info=info,
         )
 
