@@ -250,7 +250,8 @@ class Result:
         A table written before swmr recorded the derived channels (:func:`channel_columns`) gets
         them rebuilt from the folder (:func:`swmr.channels.channels_of_table`: the state, the
         wheel heights, ground heights and tire forces, forward kinematics); their names are then
-        in ``info["derived_on_load"]``. Base points are not rebuilt: such a folder names none.
+        in ``info["derived_on_load"]``. Base points are not rebuilt: such a folder names none. A table
+        with some derived channels but not all was changed, and is refused.
         Any other column missing is refused.
 
         Raises:
@@ -427,6 +428,10 @@ def _read_table(path: Path, source, n: int, params: RobotParams, lenient: bool) 
         raise ResultFileError(path, f"lacks the column(s) {[c for c in missing if c not in channels][:5]} of the data "
                               "contract (only the derived channels, susp_travel_W .. <arm>_tip_yaw, can be rebuilt "
                               "from the rest of a folder)")
+    if missing and len(missing) < len(channels):  # an swmr that records them writes them all
+        raise ResultFileError(path, f"lacks the column(s) {missing[:5]} but has the other derived channels: a "
+                              "table written before they were recorded lacks all of them (rebuilt on load), one "
+                              "written since has all; this one was changed")
     df = _typed_columns(path, df)
     numbers = [c for c in df.columns if c not in TEXT_COLUMNS and c not in INT_COLUMNS and c not in STABILITY_MEASURES]
     _check_finite(path, "the table", df[numbers].to_numpy(), lenient)

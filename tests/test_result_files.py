@@ -721,3 +721,16 @@ def test_a_folder_lacking_a_column_that_cannot_be_rebuilt_is_refused_naming_it(r
     resign(folder)
     with pytest.raises(ResultFileError, match=r"lacks the column\(s\) \['tire_force_FR'\].*only the derived channels"):
         Result.load(folder)
+
+
+def test_a_table_lacking_some_derived_channels_is_refused_not_rebuilt(run, tmp_path):
+    """A table with some of the derived channels but not all was changed (a writer that records them
+    writes every one; an old one none): refused naming the missing ones, never quietly filled in."""
+    import pandas as pd
+
+    folder = run.save(tmp_path / "edited")
+    path = folder / "timeseries.csv"
+    pd.read_csv(path, dtype=str, keep_default_na=False).drop(columns=["armL_tip_yaw"]).to_csv(path, index=False)
+    resign(folder)
+    with pytest.raises(ResultFileError, match=r"lacks the column\(s\) \['armL_tip_yaw'\] but has the other derived"):
+        Result.load(folder)
