@@ -96,6 +96,7 @@ def test_a_and_b_are_close_but_not_equal(full_and_quarter):
         assert t.loc[[f"{arm}_f1_z", f"{arm}_n1_y", f"{arm}_tau2"], "nrms_diff"].max() < 0.1
 
 
+@pytest.mark.slow
 def test_a_b_differences_shrink_at_a_quarter_of_the_terrain(full_and_quarter):
     """Small-angle terms and the vertical-only wheels matter less on a gentler ground: at 1/4
     of the paper's terrain amplitude the normalized A - B differences of base z, roll, pitch and
@@ -118,6 +119,7 @@ class _HoleTerrain(Flat):
         return np.full(n, np.nan), np.zeros(n), np.zeros(n)
 
 
+@pytest.mark.slow
 def test_unconverged_equilibrium_is_an_error():
     """B's equilibrium never returns a state whose accelerations exceed the tolerance: an
     unreachable tolerance, or a ground that gives NaN, raise with the residual in the message."""

@@ -164,6 +164,7 @@ def test_a_and_c_agree_on_the_shortened_paper_manoeuvre(runs):
     assert table[table["group"] == "suspension forces"]["nrms_diff"].max() < 1e-4
 
 
+@pytest.mark.slow
 def test_arm_tracking_error_is_below_1e_4_rad(runs):
     """C's computed torque follows the prescribed arm motion to < 1e-4 rad."""
     a, c, _ = runs
@@ -556,6 +557,7 @@ def test_ur5_arm_in_c_is_built_from_the_pinocchio_model(ur5_scenario, rng):
     np.testing.assert_allclose(wrench_c["armL"], wrench_a["armL"], rtol=0, atol=1e-7)
 
 
+@pytest.mark.slow
 def test_ur5_on_the_paper_terrain_agrees_with_pinocchio(ur5_scenario):
     """A 1 s run of the UR5 robot over the paper terrain's start: nRMS(C - A) < 1e-4 on every
     compared channel (base motion, suspension and tire forces, both arms' wrenches and torques);

@@ -137,6 +137,7 @@ def paper_run():
     return simulate(Scenario.paper())
 
 
+@pytest.mark.slow
 def test_step_convergence(paper_run):
     """Default step vs step/8 on the paper manoeuvre: < 1e-4 m and < 1e-5 rad."""
     sc = Scenario.paper()

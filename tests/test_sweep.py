@@ -252,6 +252,7 @@ def test_diverged_and_stopped_runs_are_told_apart(tmp_path, monkeypatch):
     assert df.loc[6.0, "status"] == "ok"
 
 
+@pytest.mark.slow
 def test_a_worker_killed_by_a_signal_is_its_runs_row(tmp_path, monkeypatch):
     """A run whose worker process dies (SIGKILL from inside the run, by the test hook
     SWMR_TEST_SWEEP_KILL read in the worker) breaks the pool; that run becomes a failed row

@@ -98,6 +98,7 @@ def test_bicycle_runs_are_linear_and_the_axle_loads_carry_the_robot(circle_runs)
         assert (model["m_f"] + model["m_r"]) == pytest.approx(m, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_understeer_gradient_matches_the_bicycle_model(circle_runs):
     """The understeer gradient K = d delta / d a_y at fixed R matches the hand model's (0 for this tire:
     the cornering stiffness is proportional to the load) within 2 % of the scale m_f / C_af (K itself
@@ -117,6 +118,7 @@ def test_understeer_gradient_matches_the_bicycle_model(circle_runs):
     assert abs(K_measured - model["K"]) < 0.02 * model["scale"], (K_measured, model)
 
 
+@pytest.mark.slow
 def test_yaw_rate_gain_matches_the_bicycle_model(circle_runs):
     """The steady yaw-rate gain r / delta equals the bicycle model's V / (L + K V^2) within 2 % (the
     issue's), at each speed. Measured +0.19 to +0.20 %: the linear model neglects delta vs tan(delta)
@@ -128,6 +130,7 @@ def test_yaw_rate_gain_matches_the_bicycle_model(circle_runs):
         assert gain == pytest.approx(expected, rel=0.02), (run["v"], gain, expected)
 
 
+@pytest.mark.slow
 def test_axle_slip_angles_match_the_cornering_stiffness(circle_runs):
     """Each axle's mean slip angle (the mean of |slip_angle| of its two wheels) equals m_axle a_y / C_axle
     within 2 %, at each speed: the cornering stiffness B C mu Fz itself, not only a ratio of two (where

@@ -166,6 +166,7 @@ def test_margin_colours_run_from_red_at_zero_to_green():
     assert margin_level(0.5) == (MARGIN_LEVELS - 1) // 2 and margin_rgb((MARGIN_LEVELS - 1) // 2) == (1.0, 0.8, 0.0)
 
 
+@pytest.mark.slow
 def test_support_polygon_follows_the_contacts_and_its_edge_the_margin(paper_robot, scenario, result, tmp_path):
     """The scene holds the polygon's four bars and one critical-edge bar per colour level, each of its
     colour; in every frame bar k runs from the contact point of polygon edge k's first wheel to the next
