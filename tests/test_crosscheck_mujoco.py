@@ -165,6 +165,24 @@ def test_a_and_c_agree_on_the_shortened_paper_manoeuvre(runs):
 
 
 @pytest.mark.slow
+def test_c_has_every_contract_column_and_its_derived_channels_are_as_close_to_a(runs):
+    """C fills the data contract but the stability columns, the derived channels (swmr.channels of C's own q, v, a and wheel
+    columns) included, and those follow A as closely as the state they come from: the same force laws
+    in a second engine differ by its integrator only (base z agrees to < 1e-6 m, above)."""
+    from swmr.result import CONTRACT_COLUMNS, STABILITY_COLUMNS, channel_columns
+
+    a, c, _ = runs
+    # every column but the tip-over ones (swmr.stability), which model C does not compute
+    assert set(CONTRACT_COLUMNS) - set(STABILITY_COLUMNS) <= set(c.df.columns)
+    for col in channel_columns(PAPER.arm_names, "paper"):
+        diff = np.max(np.abs(c.df[col].to_numpy() - a.df[col].to_numpy()))
+        scale = max(np.max(np.abs(a.df[col].to_numpy())), 1.0)  # a flag, metres or m/s^2, rad
+        # 1e-4 of scale: measured worst 4.2e-5 (susp_rate_W), 2.9e-5 (base_az); the travels, tip
+        # poses and contact points agree far closer (the integrators' difference in the state)
+        assert diff < 1e-4 * scale, (col, diff)
+
+
+@pytest.mark.slow
 def test_arm_tracking_error_is_below_1e_4_rad(runs):
     """C's computed torque follows the prescribed arm motion to < 1e-4 rad."""
     a, c, _ = runs

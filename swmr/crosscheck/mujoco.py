@@ -68,6 +68,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pandas as pd
 
+from swmr.channels import channels_of_table
 from swmr.errors import SimulationDiverged, SwmrError
 from swmr.forces import CourseKeeper, suspension_force, suspension_preload, tire_force
 from swmr.frames import a_from_nudot, euler_xyz
@@ -812,10 +813,10 @@ def simulate_mujoco(
             "real_time_factor": steps * h / wall if wall > 0 else math.inf, "engine": f"mujoco {mj.__version__}",
             "integrator": "mujoco RK4", "max_tracking_error": worst_tracking,
         }
-        return Result(
-            t=np.array(ts), q=np.array(qs), v=np.array(vs), a=np.array(accs), df=pd.DataFrame(rows),
-            params=scenario.robot, scenario_name=scenario.name, info=info,
-        )
+        t, q, v, a, df = np.array(ts), np.array(qs), np.array(vs), np.array(accs), pd.DataFrame(rows)
+        if rows:  # the derived channels (travel, tip poses, base accelerations, ...) from C's own q, v, a
+            df = df.assign(**channels_of_table(robot, q, v, a, df))
+        return Result(t=t, q=q, v=v, a=a, df=df, params=scenario.robot, scenario_name=scenario.name, info=info)
 
     warnings = _bad_state_warnings(mj, d)
     with _Callbacks(mjr):
