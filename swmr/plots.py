@@ -102,12 +102,20 @@ def _n_joints(df, arm: str) -> int:
     return n
 
 
+def is_prismatic(arm) -> tuple[bool, ...]:
+    """Per joint of ``arm`` (an :class:`swmr.params.ArmParams` or :class:`swmr.urdf_arm.ArmSpec`), True
+    for a prismatic joint (its value in m, its effort in N) and False for a revolute one (rad, N m)."""
+    return tuple(getattr(kind, "value", kind) == "prismatic" for kind in arm.joint_types)
+
+
 def response_figures(df, arm_names: Sequence[str] | None = None,
-                     joint_labels: Mapping[str, Sequence[str]] | None = None) -> dict[str, Figure]:
+                     joint_labels: Mapping[str, Sequence[str]] | None = None,
+                     prismatic: Mapping[str, Sequence[bool]] | None = None) -> dict[str, Figure]:
     """The response figures of a data-contract table, by PNG file name.
 
     ``base_motion.png`` (heave, roll, pitch, speed), ``wheel_forces.png`` (suspension and tire
-    forces) and, with arms, ``arms.png`` (joint angles [deg] and torques [kN m], legends
+    forces) and, with arms, ``arms.png`` (joint angles [deg] and torques [kN m]; a prismatic joint's
+    value [m] and force [kN], so marked in its legend entry; legends
     ``<arm> <joint label>``) and ``interaction_wrench.png`` (f_1 [kN], n_1 [kN m] of each arm, in
     the frame of the columns: :data:`WRENCH_FRAME`).
 
@@ -116,6 +124,9 @@ def response_figures(df, arm_names: Sequence[str] | None = None,
         arm_names: The arms to draw; default those with wrench columns in ``df``.
         joint_labels: Per arm, the role of each joint (:attr:`swmr.params.ArmParams.labels`);
             an arm not given is labelled ``joint1`` ...
+        prismatic: Per arm, which joints are prismatic (:func:`is_prismatic`): their values are drawn
+            in m and their forces in kN, with ``[m]`` / ``[kN]`` in the legend; an arm not given has
+            revolute joints only (deg, kN m).
     """
     t = df["t"].to_numpy(dtype=float)
     arm_names = list(arm_names) if arm_names is not None else _arm_names(df)
@@ -146,10 +157,18 @@ def response_figures(df, arm_names: Sequence[str] | None = None,
             labels = list(joint_labels.get(arm) or [f"joint{j + 1}" for j in range(n)])
             if len(labels) != n:
                 raise ValueError(f"joint_labels[{arm!r}] has {len(labels)} labels for the {n} joints of the table")
-            _panel(ax[0, k], t, {f"{arm} {labels[j]}": np.degrees(df[f"{arm}_q{j + 1}"]) for j in range(n)},
-                   "[deg]", f"{arm} joint angles")
-            _panel(ax[1, k], t, {f"{arm} {labels[j]}": df[f"{arm}_tau{j + 1}"] / 1e3 for j in range(n)},
-                   "[kN m]", f"{arm} joint torques")
+            slides = tuple((prismatic or {}).get(arm) or (False,) * n)
+            if len(slides) != n:
+                raise ValueError(f"prismatic[{arm!r}] has {len(slides)} entries for the {n} joints of the table")
+            q = {f"{arm} {labels[j]}" + (" [m]" if slides[j] else ""):
+                 df[f"{arm}_q{j + 1}"] if slides[j] else np.degrees(df[f"{arm}_q{j + 1}"]) for j in range(n)}
+            tau = {f"{arm} {labels[j]}" + (" [kN]" if slides[j] else ""): df[f"{arm}_tau{j + 1}"] / 1e3
+                   for j in range(n)}
+            mixed = any(slides)
+            _panel(ax[0, k], t, q, "[deg], slides [m]" if mixed else "[deg]",
+                   f"{arm} joint values" if mixed else f"{arm} joint angles")
+            _panel(ax[1, k], t, tau, "[kN m], slides [kN]" if mixed else "[kN m]",
+                   f"{arm} joint torques and forces" if mixed else f"{arm} joint torques")
             ax[1, k].set_xlabel("t [s]")
         figs["arms.png"] = fig
 
@@ -167,11 +186,13 @@ def response_figures(df, arm_names: Sequence[str] | None = None,
 
 
 def plot_responses(df, out_dir: Path, arm_names: Sequence[str] | None = None,
-                   joint_labels: Mapping[str, Sequence[str]] | None = None) -> list[Path]:
+                   joint_labels: Mapping[str, Sequence[str]] | None = None,
+                   prismatic: Mapping[str, Sequence[bool]] | None = None) -> list[Path]:
     """Write :func:`response_figures` into ``out_dir`` (created if needed); returns the PNG paths."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    return [save_figure(fig, out_dir / name) for name, fig in response_figures(df, arm_names, joint_labels).items()]
+    figs = response_figures(df, arm_names, joint_labels, prismatic)
+    return [save_figure(fig, out_dir / name) for name, fig in figs.items()]
 
 
 # --- wheels: suspension travel, height against the terrain, contact -------------------------------
@@ -373,7 +394,8 @@ def write_run_figures(table, scenario, folder: Path, info: Mapping | None = None
     from swmr.errors import SwmrError
 
     params, folder = scenario.robot, Path(folder)
-    paths = plot_responses(table, folder, params.arm_names, {a.name: a.labels for a in params.arms})
+    paths = plot_responses(table, folder, params.arm_names, {a.name: a.labels for a in params.arms},
+                           {a.name: is_prismatic(a) for a in params.arms})
     paths.append(plot_stability(table, folder / "stability.png", _check_intervals(info or {}, "wheel_lift_off")))
     paths.append(plot_suspension_travel(table, folder / "suspension_travel.png", params.suspension_stroke))
     paths.append(plot_wheel_height(table, folder / "wheel_height.png", params.wheel.radius))

@@ -18,10 +18,11 @@ import pytest
 
 from swmr.errors import ParameterError
 from swmr.maneuver import Scenario
-from swmr.params import PAPER, WHEEL_NAMES, ArmParams, puma_arm, with_value
+from swmr.params import PAPER, WHEEL_NAMES, ArmParams, JointType, puma_arm, with_value
 from swmr.params_io import params_from_dict, params_to_dict
 from swmr.plots import (
     WRENCH_FRAME,
+    is_prismatic,
     lift_off_intervals,
     response_figures,
     suspension_travel_figure,
@@ -369,3 +370,23 @@ def test_no_module_switches_the_backend_or_uses_pyplot():
             offenders += [f"{path.name}:{node.lineno} {n}" for n in names
                           if n in ("matplotlib.pyplot", "matplotlib.use")]
     assert offenders == []
+
+
+def test_a_prismatic_joint_is_drawn_in_metres_and_kilonewtons(paper_run):
+    """A slide's value is metres, not radians to turn into degrees, and its effort a force [kN]:
+    the curve is the column itself (m) and the column / 1e3 (kN), marked so in its legend entry; the
+    revolute joints beside it stay in deg and kN m."""
+    slider = dataclasses.replace(PAPER.arms[0], joint_types=(JointType.REVOLUTE, JointType.PRISMATIC,
+                                                              JointType.REVOLUTE))
+    assert is_prismatic(slider) == (False, True, False) and is_prismatic(PAPER.arms[1]) == (False, False, False)
+    df = paper_run.df
+    arm = slider.name
+    fig = response_figures(df, [arm], {arm: slider.labels}, {arm: is_prismatic(slider)})["arms.png"]
+    axes = {a.get_title(): a for a in fig.axes}
+    lines = {ln.get_label(): ln for ln in axes[f"{arm} joint values"].get_lines()}
+    np.testing.assert_array_equal(lines[f"{arm} joint2 [m]"].get_ydata(), df[f"{arm}_q2"].to_numpy())
+    np.testing.assert_array_equal(lines[f"{arm} joint1"].get_ydata(), np.degrees(df[f"{arm}_q1"].to_numpy()))
+    forces = {ln.get_label(): ln for ln in axes[f"{arm} joint torques and forces"].get_lines()}
+    np.testing.assert_array_equal(forces[f"{arm} joint2 [kN]"].get_ydata(), df[f"{arm}_tau2"].to_numpy() / 1e3)
+    with pytest.raises(ValueError, match=r"prismatic\['armR'\] has 2 entries for the 3 joints"):
+        response_figures(df, [arm], None, {arm: (False, True)})
