@@ -21,7 +21,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from swmr.checks import intervals
-from swmr.params import WHEEL_NAMES
+from swmr.params import WHEEL_NAMES, is_prismatic
 
 WRENCH_FRAME = "world frame, at joint 1"
 """The frame of the interaction wrench columns ``<arm>_f1_*``, ``<arm>_n1_*`` (README, data contract)."""
@@ -102,12 +102,6 @@ def _n_joints(df, arm: str) -> int:
     return n
 
 
-def is_prismatic(arm) -> tuple[bool, ...]:
-    """Per joint of ``arm`` (an :class:`swmr.params.ArmParams` or :class:`swmr.urdf_arm.ArmSpec`), True
-    for a prismatic joint (its value in m, its effort in N) and False for a revolute one (rad, N m)."""
-    return tuple(getattr(kind, "value", kind) == "prismatic" for kind in arm.joint_types)
-
-
 def response_figures(df, arm_names: Sequence[str] | None = None,
                      joint_labels: Mapping[str, Sequence[str]] | None = None,
                      prismatic: Mapping[str, Sequence[bool]] | None = None) -> dict[str, Figure]:
@@ -124,9 +118,9 @@ def response_figures(df, arm_names: Sequence[str] | None = None,
         arm_names: The arms to draw; default those with wrench columns in ``df``.
         joint_labels: Per arm, the role of each joint (:attr:`swmr.params.ArmParams.labels`);
             an arm not given is labelled ``joint1`` ...
-        prismatic: Per arm, which joints are prismatic (:func:`is_prismatic`): their values are drawn
-            in m and their forces in kN, with ``[m]`` / ``[kN]`` in the legend; an arm not given has
-            revolute joints only (deg, kN m).
+        prismatic: Per arm, which joints are prismatic (:func:`swmr.params.is_prismatic` of each joint
+            type): their values are drawn in m and their forces in kN, with ``[m]`` / ``[kN]`` in the
+            legend; an arm not given has revolute joints only (deg, kN m).
     """
     t = df["t"].to_numpy(dtype=float)
     arm_names = list(arm_names) if arm_names is not None else _arm_names(df)
@@ -395,7 +389,7 @@ def write_run_figures(table, scenario, folder: Path, info: Mapping | None = None
 
     params, folder = scenario.robot, Path(folder)
     paths = plot_responses(table, folder, params.arm_names, {a.name: a.labels for a in params.arms},
-                           {a.name: is_prismatic(a) for a in params.arms})
+                           {a.name: tuple(map(is_prismatic, a.joint_types)) for a in params.arms})
     paths.append(plot_stability(table, folder / "stability.png", _check_intervals(info or {}, "wheel_lift_off")))
     paths.append(plot_suspension_travel(table, folder / "suspension_travel.png", params.suspension_stroke))
     paths.append(plot_wheel_height(table, folder / "wheel_height.png", params.wheel.radius))

@@ -367,3 +367,21 @@ def test_report_md_carries_the_consoles_rows_and_flags():
     assert len(flagged) == 1 and flagged[0].startswith("| `base_roll` |")
     for line in header_lines(table):
         assert line in text
+
+
+def test_a_prismatic_joints_effort_is_compared_in_newtons():
+    """The compared channels carry each joint effort's unit: N m for a revolute joint, N for a
+    prismatic one (its tau column is a force)."""
+    import dataclasses
+
+    from swmr.params import JointType, is_prismatic
+    from swmr.verify.compare import channel_list
+
+    slider = dataclasses.replace(PAPER.arms[0], joint_types=(JointType.REVOLUTE, JointType.PRISMATIC,
+                                                              JointType.REVOLUTE))
+    arms = (slider, PAPER.arms[1])
+    slides = [tuple(map(is_prismatic, a.joint_types)) for a in arms]
+    units = {c: u for c, _, u in channel_list([a.name for a in arms], [3, 3], slides)}
+    assert [units[f"{slider.name}_tau{j}"] for j in (1, 2, 3)] == ["N m", "N", "N m"]
+    assert {units[f"{PAPER.arms[1].name}_tau{j}"] for j in (1, 2, 3)} == {"N m"}
+    assert units == {c: u for c, _, u in channel_list(PAPER.arm_names, [3, 3])} | {f"{slider.name}_tau2": "N"}

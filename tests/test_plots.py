@@ -18,11 +18,10 @@ import pytest
 
 from swmr.errors import ParameterError
 from swmr.maneuver import Scenario
-from swmr.params import PAPER, WHEEL_NAMES, ArmParams, JointType, puma_arm, with_value
+from swmr.params import PAPER, WHEEL_NAMES, ArmParams, JointType, is_prismatic, puma_arm, with_value
 from swmr.params_io import params_from_dict, params_to_dict
 from swmr.plots import (
     WRENCH_FRAME,
-    is_prismatic,
     lift_off_intervals,
     response_figures,
     suspension_travel_figure,
@@ -378,10 +377,11 @@ def test_a_prismatic_joint_is_drawn_in_metres_and_kilonewtons(paper_run):
     revolute joints beside it stay in deg and kN m."""
     slider = dataclasses.replace(PAPER.arms[0], joint_types=(JointType.REVOLUTE, JointType.PRISMATIC,
                                                               JointType.REVOLUTE))
-    assert is_prismatic(slider) == (False, True, False) and is_prismatic(PAPER.arms[1]) == (False, False, False)
+    slides = tuple(map(is_prismatic, slider.joint_types))
+    assert slides == (False, True, False)
     df = paper_run.df
     arm = slider.name
-    fig = response_figures(df, [arm], {arm: slider.labels}, {arm: is_prismatic(slider)})["arms.png"]
+    fig = response_figures(df, [arm], {arm: slider.labels}, {arm: slides})["arms.png"]
     axes = {a.get_title(): a for a in fig.axes}
     lines = {ln.get_label(): ln for ln in axes[f"{arm} joint values"].get_lines()}
     np.testing.assert_array_equal(lines[f"{arm} joint2 [m]"].get_ydata(), df[f"{arm}_q2"].to_numpy())

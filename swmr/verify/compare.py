@@ -33,7 +33,7 @@ from typing import Callable, Mapping
 import numpy as np
 import pandas as pd
 
-from swmr.params import WHEEL_NAMES
+from swmr.params import WHEEL_NAMES, is_prismatic
 from swmr.verify.channel_table import MODEL_NAMES, markdown_text
 from swmr.verify.near_zero import near_zero_columns
 
@@ -93,15 +93,23 @@ def shortened_paper_scenario(duration: float = 3.0, *, lift: tuple[float, float]
     )
 
 
-def channel_list(arm_names, n_joints) -> list[tuple[str, str, str]]:
-    """The compared channels as ``(column, group, unit)``."""
+def channel_list(arm_names, n_joints, prismatic=None) -> list[tuple[str, str, str]]:
+    """The compared channels as ``(column, group, unit)``.
+
+    Args:
+        arm_names: The arms, in params order.
+        n_joints: Their joint counts.
+        prismatic: Per arm, which joints are prismatic (:func:`swmr.params.is_prismatic` of each: their
+            effort is a force, unit N); None: all revolute (N m).
+    """
     out = [(c, "base motion", u) for c, u in _BASE]
     out += [(f"susp_force_{w}", "suspension forces", "N") for w in WHEEL_NAMES]
     out += [(f"tire_force_{w}", "tire forces", "N") for w in WHEEL_NAMES]
-    for arm, n in zip(arm_names, n_joints):
+    prismatic = list(prismatic) if prismatic is not None else [(False,) * n for n in n_joints]
+    for arm, n, slides in zip(arm_names, n_joints, prismatic):
         out += [(f"{arm}_f1_{c}", f"{arm} interaction wrench", "N") for c in "xyz"]
         out += [(f"{arm}_n1_{c}", f"{arm} interaction wrench", "N m") for c in "xyz"]
-        out += [(f"{arm}_tau{j}", f"{arm} joint torques", "N m") for j in range(1, n + 1)]
+        out += [(f"{arm}_tau{j}", f"{arm} joint torques", "N" if slides[j - 1] else "N m") for j in range(1, n + 1)]
     return out
 
 
@@ -168,7 +176,8 @@ def compare_results(results: Mapping[str, "Result"], *, reference: str | None = 
     reference = reference or names[0]
     tables = align(results, reference=reference)
     params = results[reference].params
-    chans = channel_list(params.arm_names, [a.n_joints for a in params.arms])
+    slides = [tuple(map(is_prismatic, a.joint_types)) for a in params.arms]
+    chans = channel_list(params.arm_names, [a.n_joints for a in params.arms], slides)
     rows = []
     ref = tables[reference]
     for other in names:
@@ -361,7 +370,8 @@ def plot_overlays(results: Mapping[str, "Result"], out_dir: Path) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     tables = align(results)
     params = next(iter(results.values())).params
-    chans = channel_list(params.arm_names, [a.n_joints for a in params.arms])
+    slides = [tuple(map(is_prismatic, a.joint_types)) for a in params.arms]
+    chans = channel_list(params.arm_names, [a.n_joints for a in params.arms], slides)
     groups: dict[str, list] = {}
     for ch in chans:
         groups.setdefault(ch[1], []).append(ch)
