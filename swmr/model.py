@@ -249,7 +249,7 @@ def _arm_urdf(arm: ArmParams) -> tuple[list[yourdfpy.Link], list[yourdfpy.Joint]
         link_name = f"{arm.name}_link{j + 1}"
         seg = arm.joint_offset(j)
         geometry = yourdfpy.Geometry(
-            cylinder=yourdfpy.Cylinder(radius=arm.link_radii[j], length=arm.link_lengths[j])
+            cylinder=yourdfpy.Cylinder(radius=arm.radii[j], length=arm.link_lengths[j])
         )
         visual = _visual(
             f"{link_name}_visual",

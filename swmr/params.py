@@ -370,7 +370,9 @@ class ArmParams:
         link_directions: Unit direction from joint j to joint j+1 in link j's
             frame; default z for link 1, x for the rest (a PUMA).
         link_radii: Radius of the solid cylinder each link is modelled as
-            (default inertia and visual), [m].
+            (default inertia and visual), [m]. None (the default): 5 % of each link's
+            length, derived by :attr:`radii` (so a ``replace()`` of the lengths derives
+            it afresh); the field keeps what was given.
         link_inertias: 3x3 inertia about each link's CM in its frame [kg m^2];
             None derives them from the cylinders.
         link_coms: CM of each link relative to its joint, link frame, [m]; None
@@ -443,9 +445,9 @@ class ArmParams:
         dirs = _seq("link_directions", dirs, n)
         set_("link_directions", tuple(_unit_vec(f"link_directions[{i}]", d) for i, d in enumerate(dirs)))
 
-        radii = self.link_radii if self.link_radii is not None else tuple(0.05 * x for x in self.link_lengths)
-        radii = _seq("link_radii", radii, n)
-        set_("link_radii", tuple(_positive(f"link_radii[{i}]", r, "[m]") for i, r in enumerate(radii)))
+        if self.link_radii is not None:  # None: derived by `radii` from the lengths
+            radii = _seq("link_radii", self.link_radii, n)
+            set_("link_radii", tuple(_positive(f"link_radii[{i}]", r, "[m]") for i, r in enumerate(radii)))
 
         if self.link_inertias is not None:
             inertias = _seq("link_inertias", self.link_inertias, n)
@@ -470,6 +472,13 @@ class ArmParams:
         # that a replace() of joint_types or of the number of links derives it afresh
         if self.joint_labels is not None:
             set_("joint_labels", checked_joint_labels(self.joint_labels, n))
+
+    @property
+    def radii(self) -> tuple[float, ...]:
+        """The radius of each link's cylinder [m]: ``link_radii`` when given, else 5 % of its length."""
+        if self.link_radii is not None:
+            return self.link_radii
+        return tuple(0.05 * x for x in self.link_lengths)
 
     @property
     def labels(self) -> tuple[str, ...]:
@@ -520,7 +529,7 @@ class ArmParams:
             return np.array(self.link_inertias[j])
         return np.array(
             _cylinder_inertia(
-                self.link_masses[j], self.link_radii[j], self.link_lengths[j], self.link_directions[j]
+                self.link_masses[j], self.radii[j], self.link_lengths[j], self.link_directions[j]
             )
         )
 

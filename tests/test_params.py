@@ -313,3 +313,22 @@ def test_heightmap_arrays_must_hold_numbers(axis, named):
     with pytest.raises(ParameterError, match=named):
         Heightmap(axis, [0.0, 1.0], np.zeros((3, 2)))
     assert Heightmap(np.arange(3, dtype=np.int16), [0.0, 1.0], np.zeros((3, 2), np.float32)).z.dtype == float
+
+
+def test_a_new_link_length_gives_its_own_default_radius_and_inertia():
+    """The default link radius (no link_radii given; the paper's arms give theirs) is 5 % of the
+    link's length, derived from the current lengths: a with_value or replace() of a length changes
+    the radius and the cylinder inertia with it (it used to keep the old radius). By hand:
+    I_perp = m (3 r^2 + L^2) / 12 and I_axis = m r^2 / 2 about the CM."""
+    plain = ArmParams(name="arm", mount=(1.0, 0.0, 0.5), link_masses=(500.0, 300.0), link_lengths=(0.8, 2.0))
+    robot = dataclasses.replace(PAPER, arms=(plain,))
+    arm = with_value(robot, "arms[0].link_lengths[1]", 6.0).arms[0]
+    assert arm.link_radii is None and arm.radii == (0.05 * 0.8, 0.05 * 6.0)
+    m, r, L = 300.0, 0.3, 6.0
+    inertia = arm.link_inertia(1)  # link 2 lies along its x: the perpendicular axes are y and z
+    assert inertia[1, 1] == pytest.approx(m * (3 * r**2 + L**2) / 12, rel=1e-14)  # rounding only
+    assert inertia[0, 0] == pytest.approx(m * r**2 / 2, rel=1e-14)
+    assert dataclasses.replace(plain, link_lengths=(0.8, 6.0)).radii == arm.radii
+    assert dataclasses.replace(PAPER.arms[0], link_lengths=(1.0, 6.0, 2.0)).radii == PAPER.arms[0].radii  # given: kept
+    with pytest.raises(ParameterError, match=r"arms\[0\]\.link_radii\[1\].*not set: give the whole list"):
+        with_value(robot, "arms[0].link_radii[1]", 0.2)

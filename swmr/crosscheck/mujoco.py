@@ -227,7 +227,7 @@ def _mjcf_string(params: RobotParams, *, dt: float = 5e-3, robot=None, generic: 
                           fullinertia=_fullinertia(arm.link_inertia(j)))
             seg = arm.joint_offset(j)
             ET.SubElement(body, "geom", type="capsule", fromto=_f([0, 0, 0, *seg]),
-                          size=repr(arm.link_radii[j]), rgba="0.2 0.4 0.8 1")
+                          size=repr(arm.radii[j]), rgba="0.2 0.4 0.8 1")
             ET.SubElement(actuator, "motor", name=arm.joint_names[j], joint=arm.joint_names[j], gear="1")
             parent, pos = body, seg
     for name in params.steered_wheels:  # computed torque of the steering servo
